@@ -7,7 +7,7 @@
 //!    mean of this substep and the previous one. The velocity slots now hold displacements
 //!    `d` and the solver stages correct them.
 //! 2. [`commit`]: `x <- x + d` and `v <- d / h`, the rounding of the sum carried to the
-//!    next substep (see [`crate::points`]).
+//!    next substep (see [`crate::points`]). Results below 1e-18 are flushed to zero.
 //!
 //! With a constant `h` this is exactly position Verlet, `x' = 2x - x_prev + a h^2` (in its
 //! summed form, see [`crate::points`]). With a varying `h` the mean `h_avg` makes it the
@@ -124,12 +124,12 @@ fn commit_slices(s: PointSlicesMut<'_>, h: f32) -> usize {
         if nx.is_finite() && ny.is_finite() && ex.is_finite() && ey.is_finite() {
             // Divide, not multiply by 1 / h: h * fl(1 / h) is not 1, and the round trip
             // v -> v h -> v would then drift by the same factor every substep.
-            vx[i] = (vx[i] - rx[i]) / h;
-            vy[i] = (vy[i] - ry[i]) / h;
-            x[i] = nx;
-            y[i] = ny;
-            rx[i] = ex;
-            ry[i] = ey;
+            vx[i] = flush((vx[i] - rx[i]) / h);
+            vy[i] = flush((vy[i] - ry[i]) / h);
+            x[i] = flush(nx);
+            y[i] = flush(ny);
+            rx[i] = flush(ex);
+            ry[i] = flush(ey);
         } else {
             vx[i] = 0.0;
             vy[i] = 0.0;
@@ -160,6 +160,24 @@ fn in_parts(s: PointSlicesMut<'_>, threads: u32, work: &(impl Fn(PointSlicesMut<
         || in_parts(left, left_threads, work),
         || in_parts(right, threads - left_threads, work),
     );
+}
+
+/// Below this magnitude (2^-60, about 8.7e-19) a committed position, velocity or residual
+/// is flushed to zero.
+const TINY: f32 = 1.0 / 1_152_921_504_606_846_976.0;
+
+/// `v`, or 0 when `|v| <` [`TINY`].
+///
+/// A body at rest decays towards zero geometrically: a rope hanging from the origin ends
+/// with x coordinates of 1e-44. On x86 every operation that reads or produces a subnormal
+/// costs a microcode assist, and squaring anything below 2^-63 produces one, so the solver
+/// slows down once coordinates or velocities get that small (a 64-point rope at rest:
+/// 40 % slower). The flush moves a point by less than 1e-18 m. It is an ordinary
+/// comparison, not the CPU's flush-to-zero mode, so every target and thread gives the same
+/// bits.
+#[inline(always)]
+fn flush(v: f32) -> f32 {
+    if v.abs() < TINY { 0.0 } else { v }
 }
 
 /// Knuth's two-sum: `a + b = s + e` exactly, with `s` the rounded sum.
@@ -267,5 +285,34 @@ mod precision {
                 assert_eq!(s as f64 + e as f64, a as f64 + b as f64, "{a} + {b}");
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod subnormals {
+    use super::*;
+    use crate::math::vec2;
+    use crate::points::{Point, Points};
+
+    #[test]
+    fn a_point_at_rest_near_the_origin_holds_nothing_whose_square_underflows() {
+        let mut p = Points::new();
+        p.add(Point::new(vec2(1e-30, -1e-30)).with_velocity(vec2(1e-30, 2e-30)))
+            .unwrap();
+        let damping = Damping::from_rate(20.0).unwrap();
+        let h = 1.0 / 60.0;
+        for _ in 0..600 {
+            predict(&mut p, h, h, Vec2::zeros(), damping);
+            commit(&mut p, h);
+            let s = p.slices();
+            for v in [s.x[0], s.y[0], s.vx[0], s.vy[0], s.rx[0], s.ry[0]] {
+                // Nothing whose square would underflow.
+                assert!(v == 0.0 || (v * v).is_normal(), "{v:e}");
+            }
+        }
+        // Damping took the velocity below 1e-18: it is now exactly zero, and so is the
+        // position.
+        assert_eq!(p.velocity(0), Some(Vec2::zeros()));
+        assert_eq!(p.position(0), Some(Vec2::zeros()));
     }
 }
