@@ -36,7 +36,8 @@ static GLOBAL: Counting = Counting;
 
 /// Every layer and every solver in one world: rope (insertion order), heavy chain (direct,
 /// SHAKE), cloth (coloured, large enough to go parallel), blobs with areas, an arm, ground.
-fn everything(threads: u32) -> World {
+/// Returns the cloth's links too.
+fn everything(threads: u32) -> (World, StageHandle<DistanceConstraints>) {
     let mut w = World::new(WorldConfig {
         damping: Damping::SEED,
         ..Default::default()
@@ -81,21 +82,25 @@ fn everything(threads: u32) -> World {
         .unwrap();
     // 256 x 128 = 32,768 points: past PARALLEL_MIN_POINTS, so two threads really are used.
     scene::cloth(&mut w, cloth, &ClothSpec::new(vec2(6.0, 2.0), 256, 128)).unwrap();
-    w
+    (w, cloth)
 }
 
 #[test]
 fn steps_allocate_nothing_once_warm() {
     for threads in [1, 2] {
-        let mut w = everything(threads);
+        let (mut w, cloth) = everything(threads);
         // Warm up: scratch buffers and contact lists grow to their working size (the blob
         // lands on the ground after about 0.8 s).
         for _ in 0..120 {
             w.step(1.0 / 60.0).unwrap();
         }
         let before = ALLOCATIONS.load(Ordering::Relaxed);
-        for _ in 0..60 {
+        for k in 0..60 {
             w.apply_force(0, vec2(0.1, 0.0)).unwrap();
+            // A link of the cloth shortened a little every frame, as a muscle would be.
+            let rest = 0.05 - 1e-4 * k as f32;
+            w.edit_stage(cloth, |d, _| d.set_rest_length(7, rest))
+                .unwrap();
             w.step(1.0 / 60.0).unwrap();
         }
         let during = ALLOCATIONS.load(Ordering::Relaxed) - before;

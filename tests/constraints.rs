@@ -277,3 +277,47 @@ fn an_unreachable_target_straightens_the_arm_toward_it() {
         );
     }
 }
+
+#[test]
+fn a_parameter_edited_in_place_steps_as_a_fresh_layout_would() {
+    // Two identical coloured cloths; both get the same edits, but one is then laid out
+    // afresh (switching the solver re-lays the set) while the other was edited in place.
+    let build = || {
+        let mut w = world(4, 2);
+        let links = w
+            .add_stage(DistanceConstraints::new(Projection::Xpbd))
+            .unwrap();
+        w.edit_stage(links, |d, _| d.set_solver(LinkSolver::Coloured))
+            .unwrap();
+        scene::cloth(&mut w, links, &ClothSpec::new(vec2(0.0, 0.0), 16, 16)).unwrap();
+        w.step(1.0 / 60.0).unwrap();
+        (w, links)
+    };
+    let (mut a, la) = build();
+    let (mut b, lb) = build();
+    for (w, l) in [(&mut a, la), (&mut b, lb)] {
+        w.edit_stage(l, |d, _| {
+            d.set_rest_length(160, 0.04)?;
+            d.set_compliance(170, 1e-3)?;
+            d.set_rest_length(171, 0.06)
+        })
+        .unwrap();
+    }
+    b.edit_stage(lb, |d, _| d.set_solver(LinkSolver::Coloured))
+        .unwrap();
+    for _ in 0..30 {
+        a.step(1.0 / 60.0).unwrap();
+        b.step(1.0 / 60.0).unwrap();
+    }
+    let bits = |w: &World| -> Vec<u32> {
+        w.points()
+            .positions()
+            .flat_map(|p| [p.x.to_bits(), p.y.to_bits()])
+            .collect()
+    };
+    assert_eq!(bits(&a), bits(&b));
+    // And the edits took: link 160, low in the cloth, was pulled toward its new length.
+    let d = a.stage(la).unwrap();
+    let l = d.length(a.points(), 160).unwrap();
+    assert!(l < 0.047, "{l}");
+}

@@ -54,6 +54,14 @@ pub(crate) struct Segment {
     pub uniform: bool,
 }
 
+/// A per-constraint parameter of the layout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Param {
+    Rest,
+    Compliance,
+    Stiffness,
+}
+
 /// One colour (or the final sequential batch).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) struct Batch {
@@ -199,6 +207,24 @@ impl ColourLayout {
             run,
             uniform,
         });
+    }
+
+    /// Changes one slot's rest length, compliance or stiffness in place, without laying
+    /// the set out again. A uniform run the new value breaks falls back to reading its
+    /// per-slot values.
+    pub fn set_param(&mut self, slot: usize, param: Param, value: f32) {
+        let v = match param {
+            Param::Rest => &mut self.rest,
+            Param::Compliance => &mut self.compliance,
+            Param::Stiffness => &mut self.stiffness,
+        };
+        let old = std::mem::replace(&mut v[slot], value);
+        let g = self
+            .segments
+            .partition_point(|g| (g.start + g.len) as usize <= slot);
+        if old.to_bits() != value.to_bits() {
+            self.segments[g].uniform = false;
+        }
     }
 
     /// How many slots lie in runs: the share of the set the vector path covers.
@@ -664,6 +690,38 @@ mod tests {
             let s = l.slot_of[k] as usize;
             assert_eq!((l.a[s], l.b[s]), (a[k].min(b[k]), a[k].max(b[k])));
         }
+    }
+
+    #[test]
+    fn a_parameter_edit_in_place_breaks_only_its_own_runs_uniformity() {
+        // Two rows of 8 points; the horizontal links of each row form runs.
+        let at = |r: u32, c: u32| {
+            r * 8
+                + if c.is_multiple_of(2) {
+                    c / 2
+                } else {
+                    4 + c / 2
+                }
+        };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for r in 0..2 {
+            for c in 0..7 {
+                a.push(at(r, c));
+                b.push(at(r, c + 1));
+            }
+        }
+        let ones = vec![1.0; a.len()];
+        let mut l = ColourLayout::build(&a, &b, &ones, &ones, &ones);
+        assert!(l.segments.iter().all(|g| !g.run || g.uniform));
+        let s = l.slot_of[0] as usize;
+        l.set_param(s, Param::Rest, 1.0);
+        assert!(l.segments.iter().all(|g| !g.run || g.uniform), "same value");
+        l.set_param(s, Param::Rest, 2.0);
+        assert_eq!(l.rest[s], 2.0);
+        let broken: Vec<_> = l.segments.iter().filter(|g| g.run && !g.uniform).collect();
+        assert_eq!(broken.len(), 1);
+        let g = broken[0];
+        assert!((g.start..g.start + g.len).contains(&(s as u32)));
     }
 
     #[test]

@@ -28,7 +28,7 @@ use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepCo
 
 use crate::Projection;
 use crate::chain::{ForestCheck, Solver, TreeLayout, TreeLink, layout};
-use crate::colour::ColourLayout;
+use crate::colour::{ColourLayout, Param};
 use crate::error::ConstraintError;
 
 /// Below this length (m) two points are treated as coincident: no direction, no correction.
@@ -331,8 +331,7 @@ impl DistanceConstraints {
     pub fn set_rest_length(&mut self, k: usize, rest: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
         self.rest[k] = check_rest(rest)?;
-        // A changed parameter may break a run's uniformity: re-lay the set.
-        self.colours_dirty = true;
+        self.set_coloured(k, Param::Rest, self.rest[k]);
         Ok(())
     }
 
@@ -340,8 +339,7 @@ impl DistanceConstraints {
     pub fn set_compliance(&mut self, k: usize, compliance: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
         self.compliance[k] = check_compliance(compliance)?;
-        // A changed parameter may break a run's uniformity: re-lay the set.
-        self.colours_dirty = true;
+        self.set_coloured(k, Param::Compliance, self.compliance[k]);
         Ok(())
     }
 
@@ -349,8 +347,7 @@ impl DistanceConstraints {
     pub fn set_stiffness(&mut self, k: usize, stiffness: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
         self.stiffness[k] = check_stiffness(stiffness)?;
-        // A changed parameter may break a run's uniformity: re-lay the set.
-        self.colours_dirty = true;
+        self.set_coloured(k, Param::Stiffness, self.stiffness[k]);
         Ok(())
     }
 
@@ -381,6 +378,15 @@ impl DistanceConstraints {
     /// projection.
     pub fn set_forces(&mut self, on: bool) {
         self.forces = on;
+    }
+
+    /// Passes a parameter edit to the coloured layout: in place when it is current, so an
+    /// edit every frame (a drag handle, a muscle) neither allocates nor re-sorts.
+    fn set_coloured(&mut self, k: usize, param: Param, value: f32) {
+        match self.coloured_slot(k) {
+            Some(s) => self.colours.set_param(s, param, value),
+            None => self.colours_dirty = true,
+        }
     }
 
     /// The slot of constraint `k` in the coloured layout, if that layout is current.
