@@ -137,6 +137,59 @@ fn summary() {
             default.as_secs_f64() / seed.as_secs_f64()
         );
     }
+    sleep_summary();
+}
+
+/// The hundred blobs on a floor with friction, damped, with sleeping on.
+fn resting_blobs() -> World {
+    let mut w = World::new(WorldConfig {
+        damping: Damping::from_rate(2.0).unwrap(),
+        sleep: Some(Sleep::default()),
+        ..Default::default()
+    })
+    .unwrap();
+    w.set_profiling(false);
+    let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
+    w.edit_stage(l.links, |d, _| d.set_solver(Solver::Coloured))
+        .unwrap();
+    let ground = Material::default().with_friction(0.6, 0.5).unwrap();
+    l.add_ground(&mut w, 0.0, ground).unwrap();
+    for k in 0..100 {
+        let centre = vec2((k % 10) as f32 * 0.8, 0.5 + (k / 10) as f32 * 0.8);
+        scene::blob(&mut w, l.links, l.areas, &BlobSpec::new(centre, 0.3, 32)).unwrap();
+    }
+    w
+}
+
+/// What sleeping saves: the resting blobs' step once they are still, awake and asleep.
+fn sleep_summary() {
+    let mut w = resting_blobs();
+    let frames = (1..=60 * 60).find(|_| {
+        w.step(1.0 / 60.0).unwrap();
+        w.is_asleep()
+    });
+    let Some(frames) = frames else {
+        println!("resting blobs: not asleep after 60 s");
+        return;
+    };
+    let asleep = median(15, 10, || w.step(1.0 / 60.0).unwrap());
+    // The same still scene kept awake: a world without sleeping, stepped as long.
+    let mut awake = resting_blobs();
+    awake
+        .set_config(WorldConfig {
+            sleep: None,
+            ..*awake.config()
+        })
+        .unwrap();
+    for _ in 0..frames {
+        awake.step(1.0 / 60.0).unwrap();
+    }
+    let still = median(15, 10, || awake.step(1.0 / 60.0).unwrap());
+    println!(
+        "resting blobs (100 x 32, friction, damped, 8 x 2): asleep after {frames} frames; a still step {:.1} us awake, {:.3} us asleep",
+        still.as_secs_f64() * 1e6,
+        asleep.as_secs_f64() * 1e6
+    );
 }
 
 fn main() {

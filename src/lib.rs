@@ -38,7 +38,7 @@ pub mod reference;
 
 pub use verlet_core::*;
 pub use verlet_world as world;
-pub use verlet_world::{StageHandle, StepStats, World, WorldConfig, WorldError, scene};
+pub use verlet_world::{Sleep, StageHandle, StepStats, World, WorldConfig, WorldError, scene};
 
 #[cfg(feature = "collide")]
 pub use verlet_collide as collide;
@@ -54,7 +54,7 @@ pub mod prelude {
     #[cfg(all(feature = "constraints", feature = "collide", feature = "ik"))]
     pub use verlet_world::scene::Layers;
     pub use verlet_world::scene::{self, ArmSpec, BlobSpec, BlockSpec, ClothSpec, RopeSpec};
-    pub use verlet_world::{StageHandle, World, WorldConfig, WorldError};
+    pub use verlet_world::{Sleep, StageHandle, World, WorldConfig, WorldError};
 
     #[cfg(feature = "collide")]
     pub use verlet_collide::{Collider, Colliders, Contact, Material, Plane, Planes};

@@ -107,6 +107,7 @@ mod problems {
                 gravity,
                 damping,
                 tolerance: None,
+                sleep: None,
             };
             let mut w = World::new(config).expect("valid settings");
             w.set_profiling(false);

@@ -20,7 +20,12 @@ fn snapshot(w: &World) -> Vec<(Vec2, Vec2)> {
 }
 
 fn rope_world() -> (World, StageHandle<DistanceConstraints>) {
-    let mut w = World::new(WorldConfig::default()).unwrap();
+    rope_world_with(WorldConfig::default())
+}
+
+/// A ten-link rope pinned at one end, laid out level, in a world with `config`.
+fn rope_world_with(config: WorldConfig) -> (World, StageHandle<DistanceConstraints>) {
+    let mut w = World::new(config).unwrap();
     let links = w
         .add_stage(DistanceConstraints::new(Projection::Xpbd))
         .unwrap();
@@ -356,4 +361,103 @@ fn the_same_inputs_give_bit_identical_results() {
             .all(|s| s.max_error.is_none() && s.time.is_zero())
     );
     assert!(a.stats().stages.iter().all(|s| s.max_error.is_some()));
+}
+
+/// A blob dropped onto the ground (with friction), damped, with sleeping on.
+fn sleepy_blob() -> (World, std::ops::Range<usize>) {
+    let mut w = World::new(WorldConfig {
+        damping: Damping::from_rate(2.0).unwrap(),
+        sleep: Some(Sleep::default()),
+        ..Default::default()
+    })
+    .unwrap();
+    let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
+    let ground = Material::default().with_friction(0.6, 0.5).unwrap();
+    l.add_ground(&mut w, 0.0, ground).unwrap();
+    let blob = scene::blob(
+        &mut w,
+        l.links,
+        l.areas,
+        &BlobSpec::new(vec2(0.0, 0.6), 0.3, 24),
+    )
+    .unwrap();
+    (w, blob.points)
+}
+
+/// Steps until the world falls asleep; the number of steps it took.
+fn steps_to_sleep(w: &mut World, most: usize) -> Option<usize> {
+    (1..=most).find(|_| {
+        w.step(1.0 / 60.0).unwrap();
+        w.is_asleep()
+    })
+}
+
+#[test]
+fn a_world_at_rest_falls_asleep_stays_put_and_wakes_on_a_push() {
+    let (mut w, blob) = sleepy_blob();
+    let took = steps_to_sleep(&mut w, 60 * 20).expect("the blob comes to rest");
+    // It fell for at least a few frames and then needed half a second of stillness.
+    assert!(took > 30, "asleep after {took} steps");
+    assert!(w.stats().asleep);
+    let still = snapshot(&w);
+    assert!(still.iter().all(|&(_, v)| v == Vec2::zeros()));
+    let t = w.time();
+    for _ in 0..120 {
+        w.step(1.0 / 60.0).unwrap();
+    }
+    assert_eq!(snapshot(&w), still, "a sleeping world does not move");
+    assert_eq!(w.stats().iterations_run, 0);
+    assert!((w.time() - t - 2.0).abs() < 1e-5, "but its clock runs");
+
+    // A rejected call changes nothing, so the world sleeps on.
+    assert!(w.apply_force(usize::MAX, vec2(1.0, 0.0)).is_err());
+    assert!(w.is_asleep());
+
+    // A push wakes it, and it moves.
+    let p = blob.start;
+    w.apply_impulse(p, vec2(0.0, 0.05)).unwrap();
+    assert!(!w.is_asleep());
+    w.step(1.0 / 60.0).unwrap();
+    assert!(w.points().position(p).unwrap().y > still[p].0.y);
+    // And it falls asleep again once it is still.
+    assert!(steps_to_sleep(&mut w, 60 * 20).is_some());
+}
+
+#[test]
+fn a_moving_world_never_sleeps() {
+    // An undamped rope swings for ever.
+    let (mut w, _) = rope_world_with(WorldConfig {
+        sleep: Some(Sleep::default()),
+        ..Default::default()
+    });
+    assert_eq!(steps_to_sleep(&mut w, 600), None);
+
+    // A pinned point that moves by its own velocity keeps an otherwise still world awake.
+    let (mut w, _) = sleepy_blob();
+    steps_to_sleep(&mut w, 60 * 20).expect("the blob comes to rest");
+    let anchor = w.add_point(Point::new(vec2(5.0, 5.0)).pinned()).unwrap();
+    w.set_velocity(anchor, vec2(0.1, 0.0)).unwrap();
+    assert_eq!(steps_to_sleep(&mut w, 600), None);
+}
+
+#[test]
+fn invalid_sleep_settings_are_rejected() {
+    for (speed, time) in [
+        (-1.0, 0.5),
+        (f32::NAN, 0.5),
+        (0.1, -0.5),
+        (0.1, f32::INFINITY),
+    ] {
+        let config = WorldConfig {
+            sleep: Some(Sleep { speed, time }),
+            ..Default::default()
+        };
+        assert!(matches!(
+            World::new(config),
+            Err(WorldError::InvalidSleep { .. })
+        ));
+        let mut w = World::new(WorldConfig::default()).unwrap();
+        assert!(w.set_config(config).is_err());
+        assert_eq!(w.config().sleep, None);
+    }
 }

@@ -45,6 +45,10 @@ pub struct StepStats {
     pub total: Duration,
     /// Points whose displacement was not finite and that were therefore held in place.
     pub repaired_points: usize,
+    /// Whether the world is asleep after the step (see
+    /// [`WorldConfig::sleep`](crate::WorldConfig::sleep)); a step that began asleep did no
+    /// work.
+    pub asleep: bool,
     /// One entry per stage, in the order the world runs them.
     pub stages: Vec<StageStats>,
 }

@@ -44,6 +44,34 @@ pub struct WorldConfig {
     /// a residual ([`Stage::residual`]) is within this many metres. `None` (the default)
     /// always runs every iteration.
     pub tolerance: Option<f32>,
+    /// Sleeping: when set, the world falls asleep once every point has stayed slower than
+    /// [`Sleep::speed`] for [`Sleep::time`], and a sleeping world's step does no work at
+    /// all until something wakes it (see [`World::is_asleep`]). `None` (the default) never
+    /// sleeps.
+    pub sleep: Option<Sleep>,
+}
+
+/// When a world may fall asleep: every point, pinned ones included, slower than `speed`
+/// for `time` on end.
+///
+/// The whole world is one island: one moving point keeps every body awake. A world that
+/// holds independent bodies that should sleep apart can be split into several worlds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sleep {
+    /// The speed (m/s, finite and >= 0) below which a point counts as still.
+    pub speed: f32,
+    /// How long (s, finite and >= 0) every point must stay still before the world sleeps.
+    pub time: f32,
+}
+
+impl Default for Sleep {
+    /// 0.01 m/s for 0.5 s.
+    fn default() -> Self {
+        Sleep {
+            speed: 0.01,
+            time: 0.5,
+        }
+    }
 }
 
 impl Default for WorldConfig {
@@ -54,6 +82,7 @@ impl Default for WorldConfig {
             substeps: 8,
             iterations: 2,
             tolerance: None,
+            sleep: None,
         }
     }
 }
@@ -77,6 +106,11 @@ impl WorldConfig {
             && !(t.is_finite() && t > 0.0)
         {
             return Err(WorldError::InvalidTolerance(t));
+        }
+        if let Some(Sleep { speed, time }) = self.sleep
+            && !(speed.is_finite() && speed >= 0.0 && time.is_finite() && time >= 0.0)
+        {
+            return Err(WorldError::InvalidSleep { speed, time });
         }
         if !(1..=MAX_ITERATIONS).contains(&self.iterations) {
             return Err(WorldError::InvalidIterations {
@@ -165,6 +199,9 @@ pub struct World {
     config: WorldConfig,
     /// The previous substep length (s); 0 before the first step.
     last_h: f32,
+    /// How long (s) every point has been still, while sleeping is on.
+    still_for: f32,
+    asleep: bool,
     time: f64,
     profiling: bool,
     stats: StepStats,
@@ -204,6 +241,8 @@ impl World {
             active: Vec::new(),
             config,
             last_h: 0.0,
+            still_for: 0.0,
+            asleep: false,
             time: 0.0,
             profiling: true,
             stats: StepStats::default(),
@@ -228,6 +267,7 @@ impl World {
     pub fn set_config(&mut self, config: WorldConfig) -> Result<(), WorldError> {
         config.validate()?;
         self.config = config;
+        self.wake();
         Ok(())
     }
 
@@ -258,6 +298,22 @@ impl World {
     /// Sets the damping.
     pub fn set_damping(&mut self, damping: Damping) {
         self.config.damping = damping;
+        self.wake();
+    }
+
+    /// Whether the world is asleep (see [`WorldConfig::sleep`]). A sleeping world's step
+    /// only advances the clock. Every call that changes the world wakes it — a point
+    /// added, moved, pushed or given a mass, a stage added or edited, new settings — as
+    /// does [`World::wake`]. A call that is rejected changes nothing, and so does not wake
+    /// it either.
+    pub fn is_asleep(&self) -> bool {
+        self.asleep
+    }
+
+    /// Wakes the world, and starts its stillness count again.
+    pub fn wake(&mut self) {
+        self.asleep = false;
+        self.still_for = 0.0;
     }
 
     /// Simulated time so far, in s.
@@ -314,42 +370,58 @@ impl World {
 
     /// Adds a point; see [`Points::add`].
     pub fn add_point(&mut self, point: Point) -> Result<usize, WorldError> {
-        Ok(self.points.add(point)?)
+        let r = self.points.add(point)?;
+        self.wake();
+        Ok(r)
     }
 
     /// Adds all of `points` or none; see [`Points::add_all`].
     pub fn add_points(&mut self, points: &[Point]) -> Result<Range<usize>, WorldError> {
-        Ok(self.points.add_all(points)?)
+        let r = self.points.add_all(points)?;
+        self.wake();
+        Ok(r)
     }
 
     /// Moves point `i` to `position` (m), keeping its velocity.
     pub fn set_position(&mut self, i: usize, position: Vec2) -> Result<(), WorldError> {
-        Ok(self.points.set_position(i, position)?)
+        self.points.set_position(i, position)?;
+        self.wake();
+        Ok(())
     }
 
     /// Sets the velocity of point `i` (m/s).
     pub fn set_velocity(&mut self, i: usize, velocity: Vec2) -> Result<(), WorldError> {
-        Ok(self.points.set_velocity(i, velocity)?)
+        self.points.set_velocity(i, velocity)?;
+        self.wake();
+        Ok(())
     }
 
     /// Sets the mass of point `i`, or pins it.
     pub fn set_mass(&mut self, i: usize, mass: Mass) -> Result<(), WorldError> {
-        Ok(self.points.set_mass(i, mass)?)
+        self.points.set_mass(i, mass)?;
+        self.wake();
+        Ok(())
     }
 
     /// Sets the radius of point `i` (m).
     pub fn set_radius(&mut self, i: usize, radius: f32) -> Result<(), WorldError> {
-        Ok(self.points.set_radius(i, radius)?)
+        self.points.set_radius(i, radius)?;
+        self.wake();
+        Ok(())
     }
 
     /// Adds `force` (N) to point `i` for the next step.
     pub fn apply_force(&mut self, i: usize, force: Vec2) -> Result<(), WorldError> {
-        Ok(self.points.apply_force(i, force)?)
+        self.points.apply_force(i, force)?;
+        self.wake();
+        Ok(())
     }
 
     /// Changes the velocity of point `i` at once by `impulse` (N s) over its mass.
     pub fn apply_impulse(&mut self, i: usize, impulse: Vec2) -> Result<(), WorldError> {
-        Ok(self.points.apply_impulse(i, impulse)?)
+        self.points.apply_impulse(i, impulse)?;
+        self.wake();
+        Ok(())
     }
 
     /// Removes points added from index `len` on, to undo a partly built body. Only the
@@ -357,6 +429,7 @@ impl World {
     #[cfg_attr(not(feature = "constraints"), allow(dead_code))]
     pub(crate) fn truncate_points(&mut self, len: usize) {
         self.points.truncate(len);
+        self.wake();
     }
 
     // ----- stages -------------------------------------------------------------------
@@ -376,6 +449,7 @@ impl World {
             quarantined: false,
         });
         self.rebuild_order();
+        self.wake();
         Ok(StageHandle {
             index,
             world: self.id,
@@ -465,7 +539,9 @@ impl World {
                 source,
             });
         }
-        Ok(result?)
+        let r = result?;
+        self.wake();
+        Ok(r)
     }
 
     // ----- the step -----------------------------------------------------------------
@@ -479,6 +555,10 @@ impl World {
         let h = dt / self.config.substeps as f32;
         if !(dt.is_finite() && dt > 0.0 && h >= MIN_SUBSTEP) {
             return Err(WorldError::InvalidTimeStep(dt));
+        }
+        if self.asleep {
+            self.sleeping_step(dt);
+            return Ok(());
         }
         #[cfg(feature = "parallel")]
         if self.points.len() >= PARALLEL_MIN_POINTS
@@ -501,6 +581,7 @@ impl World {
             iterations,
             substeps,
             tolerance,
+            sleep,
         } = self.config;
 
         self.active.clear();
@@ -576,6 +657,9 @@ impl World {
         }
         self.points.clear_forces();
         self.time += dt as f64;
+        if let Some(sleep) = sleep {
+            self.count_stillness(sleep, dt);
+        }
 
         if self.profiling {
             let slices = self.points.slices();
@@ -591,7 +675,51 @@ impl World {
         self.stats.iterations_run = iterations_run;
         self.stats.integrate = clock.integrate;
         self.stats.repaired_points = repaired;
+        self.stats.asleep = self.asleep;
         self.stats.total = started.map_or(Duration::ZERO, |t| t.elapsed());
+    }
+
+    /// After a step with sleeping on: counts how long every point has been still, and
+    /// puts the world to sleep, at rest, once that reaches the sleep time.
+    fn count_stillness(&mut self, sleep: Sleep, dt: f32) {
+        let s = self.points.slices_mut();
+        let limit = sleep.speed * sleep.speed;
+        // A count rather than a search, so that the loop vectorises.
+        let moving: usize =
+            s.vx.iter()
+                .zip(s.vy.iter())
+                .map(|(&x, &y)| usize::from(x * x + y * y > limit))
+                .sum();
+        if moving > 0 {
+            self.still_for = 0.0;
+            return;
+        }
+        self.still_for += dt;
+        if self.still_for >= sleep.time {
+            s.vx.fill(0.0);
+            s.vy.fill(0.0);
+            self.asleep = true;
+        }
+    }
+
+    /// The step of a sleeping world: the clock advances, nothing else.
+    fn sleeping_step(&mut self, dt: f32) {
+        self.time += dt as f64;
+        for s in &mut self.stats.stages {
+            s.active = false;
+            s.time = Duration::ZERO;
+            s.max_error = None;
+        }
+        let st = &mut self.stats;
+        st.steps += 1;
+        st.dt = dt;
+        st.substeps = self.config.substeps;
+        st.iterations = self.config.iterations;
+        st.iterations_run = 0;
+        st.integrate = Duration::ZERO;
+        st.total = Duration::ZERO;
+        st.repaired_points = 0;
+        st.asleep = true;
     }
 }
 
