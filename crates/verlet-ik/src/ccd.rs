@@ -15,8 +15,13 @@
 //! front of them), which curls chains; lowering the tip joints' weights spreads the bend.
 //! Its degenerate cases stay finite: `atan2(0, 0)` is 0, so a tip or target on a pivot
 //! turns nothing, and a target straight behind a pivot gives a half turn.
+//!
+//! A free joint of weight 1 takes the whole turn, so it needs the turn's cosine and sine,
+//! not its angle: `(dot, cross) / |(dot, cross)|`. That skips an `atan2`, a `cos` and a
+//! `sin` per joint (the `arm 8` scene of `cargo bench --bench step` spent a third of its
+//! step in them).
 
-use verlet_core::math::signed_angle;
+use verlet_core::math::{cross, signed_angle};
 
 use crate::joint::wrap;
 use crate::pose::Pose;
@@ -26,8 +31,22 @@ pub(crate) fn iterate(pose: &mut Pose<'_>) {
     let tip = pose.len() - 1;
     for j in (0..tip).rev() {
         let pivot = pose.points[j];
-        let ask = signed_angle(pose.points[tip] - pivot, pose.target - pivot);
+        let (from, to) = (pose.points[tip] - pivot, pose.target - pivot);
         let joint = pose.joints[j];
+        if joint.is_free() && joint.weight == 1.0 {
+            // The whole turn is taken: its cosine and sine come straight from the dot and
+            // cross products, without going through the angle. Only when their length is
+            // zero or out of range does the angle path below decide.
+            let (dot, sin) = (from.dot(&to), cross(from, to));
+            let r = (dot * dot + sin * sin).sqrt();
+            if r.is_normal() {
+                if sin != 0.0 || dot < 0.0 {
+                    pose.turn_beyond_by(j, dot / r, sin / r);
+                }
+                continue;
+            }
+        }
+        let ask = signed_angle(from, to);
         let turn = if joint.is_free() {
             joint.weight * ask
         } else {

@@ -11,11 +11,12 @@
 //! stretches a moving chain (each point flies straight on); left to the distance
 //! constraints, that stretch would be taken out of both ends of each link, the root's
 //! included, so every fast IK motion would drag a free root (a body's shoulder) after the
-//! chain, and push the body it belongs to around. So the stage takes it out itself, with
-//! eight Gauss-Seidel passes from the root outward that hold the root still and share each
-//! correction equally between the other two ends (`LENGTH_PASSES`). Measured on the
-//! `creature` example, four passes leave enough for the links to roll the torso away when
-//! an arm swings; eight do not. Exact follow-the-leader placement (one pass moving only
+//! chain, and push the body it belongs to around. So the stage takes it out itself: the
+//! smallest move of the chain's points, the root held still and the others weighted
+//! equally, that puts every segment back at its length (Newton steps on the chain's
+//! tridiagonal system; see `Pose::restore_lengths`). Eight Gauss-Seidel passes of the same
+//! projection came first; they left up to 1e-3 of a segment's stretch in the `arm 8` bench
+//! scene and cost half its step. Exact follow-the-leader placement (one pass moving only
 //! the outer point of each segment) was tried and rejected: it turns a sag at the root
 //! into a swing at the tip, and CCD under gravity wandered by centimetres with it.
 
@@ -26,12 +27,8 @@ use verlet_core::{
 
 use crate::error::IkError;
 use crate::joint::Joint;
-use crate::pose::{Pose, parent_direction};
+use crate::pose::{LengthRow, Pose, parent_direction};
 use crate::{ccd, fabrik};
-
-/// Gauss-Seidel passes that bring a chain's segments back to their lengths after it is
-/// solved (see the module docs).
-const LENGTH_PASSES: u32 = 8;
 
 /// The largest iteration cap a chain accepts.
 pub const MAX_ITERATIONS: u32 = 1024;
@@ -182,6 +179,7 @@ struct Scratch {
     pose: Vec<Vec2>,
     before: Vec<Vec2>,
     forward: Vec<Vec2>,
+    rows: Vec<LengthRow>,
 }
 
 /// The name the foundation gave the stage: the same type, whose chains default to CCD.
@@ -282,6 +280,7 @@ impl IkChains {
             s.pose.resize(count, Vec2::zeros());
             s.before.resize(count, Vec2::zeros());
             s.forward.resize(count, Vec2::zeros());
+            s.rows.resize(count, LengthRow::default());
         }
         Ok(self.len() - 1)
     }
@@ -574,7 +573,7 @@ impl Stage for IkChains {
                 error = now;
             }
             iterations[k] = done;
-            pose.restore_lengths(LENGTH_PASSES);
+            pose.restore_lengths(&mut scratch.rows);
             let limited = pose.limited();
             if spec.blend < 1.0 {
                 pose.blend_from(&scratch.before[..n], spec.blend);

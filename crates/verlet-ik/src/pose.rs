@@ -19,6 +19,24 @@ const KICK: f32 = 0.1;
 /// as a saddle.
 const COLLINEAR: f32 = 1e-6;
 
+/// A segment within this fraction of its length (about eight rounding steps of an `f32`)
+/// needs no more Newton steps.
+const LENGTH_TOLERANCE: f32 = 1e-6;
+
+/// The most Newton steps [`Pose::restore_lengths`] takes: the error squares with each, so
+/// even a chain stretched by a tenth is within the tolerance after three.
+const MAX_LENGTH_STEPS: usize = 4;
+
+/// One segment's row of the length solve: its unit direction, then the right-hand side
+/// (the length error, then the solved multiplier), its pivot and its coupling to the next.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct LengthRow {
+    dir: Vec2,
+    rhs: f32,
+    pivot: f32,
+    up: f32,
+}
+
 /// One chain, in its root's frame.
 pub(crate) struct Pose<'a> {
     /// The chain's points, root first; the root stays at the origin.
@@ -73,7 +91,13 @@ impl Pose<'_> {
     /// Turns every point beyond point `j` about it by `angle` (rad).
     #[inline]
     pub fn turn_beyond(&mut self, j: usize, angle: f32) {
-        let (cos, sin) = (angle.cos(), angle.sin());
+        self.turn_beyond_by(j, angle.cos(), angle.sin());
+    }
+
+    /// Turns every point beyond point `j` about it by the angle whose cosine and sine are
+    /// given.
+    #[inline]
+    pub fn turn_beyond_by(&mut self, j: usize, cos: f32, sin: f32) {
         let (head, tail) = self.points.split_at_mut(j + 1);
         let pivot = head[j];
         for p in tail {
@@ -81,23 +105,70 @@ impl Pose<'_> {
         }
     }
 
-    /// Brings every segment back to its length with `passes` Gauss-Seidel passes from the
-    /// root out, the root held still and the other points sharing each correction equally.
-    pub fn restore_lengths(&mut self, passes: u32) {
-        for _ in 0..passes {
-            for j in 0..self.len() - 1 {
+    /// Brings every segment back to its length, the root held still and every other point
+    /// given the same weight: the smallest such move, found by Newton steps on the chain's
+    /// length constraints (`rows` is scratch, one per segment). Each step solves the
+    /// tridiagonal system `J W J^T dl = -C` exactly (the Thomas algorithm, as the distance
+    /// constraints' direct solver does for a chain) and moves the points by `W J^T dl`; it
+    /// stops once every segment is within [`LENGTH_TOLERANCE`] of its length, which a pose
+    /// the solver only turned (CCD turns segments rigidly) already is.
+    pub fn restore_lengths(&mut self, rows: &mut [LengthRow]) {
+        let m = self.len() - 1;
+        let rows = &mut rows[..m];
+        // The inverse weight of point i: the root's 0, every other point's 1.
+        let w = |i: usize| if i == 0 { 0.0 } else { 1.0 };
+        for _ in 0..MAX_LENGTH_STEPS {
+            let mut worst = 0.0f32;
+            for (j, row) in rows.iter_mut().enumerate() {
                 let d = self.points[j + 1] - self.points[j];
                 let len = d.norm();
+                let rest = self.lengths[j];
                 if len <= f32::MIN_POSITIVE {
+                    // No direction to correct along: this row solves to zero.
+                    *row = LengthRow::default();
                     continue;
                 }
-                let fix = d * ((len - self.lengths[j]) / len);
-                if j == 0 {
-                    self.points[1] -= fix;
-                } else {
-                    self.points[j] += fix * 0.5;
-                    self.points[j + 1] -= fix * 0.5;
+                worst = worst.max((len - rest).abs() / rest.max(f32::MIN_POSITIVE));
+                row.dir = d / len;
+                row.rhs = rest - len;
+            }
+            if worst <= LENGTH_TOLERANCE {
+                return;
+            }
+            // Forward elimination: row j couples to row j + 1 through point j + 1.
+            let mut prev: Option<(f32, f32)> = None; // (coupling to this row, pivot) of row j - 1
+            for j in 0..m {
+                let moving = rows[j].dir != Vec2::zeros();
+                let mut diag = if moving { w(j) + w(j + 1) } else { 1.0 };
+                let mut rhs = rows[j].rhs;
+                if let Some((up, pivot)) = prev {
+                    let ratio = up / pivot;
+                    diag -= ratio * up;
+                    rhs -= ratio * rows[j - 1].rhs;
                 }
+                let up = if j + 1 < m {
+                    -w(j + 1) * rows[j].dir.dot(&rows[j + 1].dir)
+                } else {
+                    0.0
+                };
+                rows[j].pivot = diag;
+                rows[j].up = up;
+                rows[j].rhs = rhs;
+                prev = Some((up, diag));
+            }
+            // Back substitution, then the move of every point.
+            for j in (0..m).rev() {
+                let next = if j + 1 < m {
+                    rows[j].up * rows[j + 1].rhs
+                } else {
+                    0.0
+                };
+                rows[j].rhs = (rows[j].rhs - next) / rows[j].pivot;
+            }
+            for (j, row) in rows.iter().enumerate() {
+                let push = row.dir * row.rhs;
+                self.points[j] -= push * w(j);
+                self.points[j + 1] += push * w(j + 1);
             }
         }
     }
@@ -170,5 +241,60 @@ impl Pose<'_> {
             solved = self.points[j + 1];
             self.points[j + 1] = self.points[j] + dir * len;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn restored(mut points: Vec<Vec2>, lengths: &[f32]) -> Vec<Vec2> {
+        let joints = vec![Joint::default(); lengths.len()];
+        let mut rows = vec![LengthRow::default(); lengths.len()];
+        let mut pose = Pose {
+            points: &mut points,
+            joints: &joints,
+            lengths,
+            frame: Vec2::x(),
+            target: Vec2::zeros(),
+        };
+        pose.restore_lengths(&mut rows);
+        points
+    }
+
+    #[test]
+    fn a_stretched_and_bent_chain_gets_its_lengths_back_with_the_root_still() {
+        // Eight segments of 0.15 m, each stretched or squeezed by up to 10 %, zig-zagging.
+        let lengths = [0.15f32; 8];
+        let mut points = vec![Vec2::zeros()];
+        for k in 0..8 {
+            let a = if k % 2 == 0 { 0.4f32 } else { -0.3 };
+            let scale = 1.0 + 0.1 * ((k as f32) * 1.7).sin();
+            let last = *points.last().unwrap();
+            points.push(last + Vec2::new(a.cos(), a.sin()) * (0.15 * scale));
+        }
+        let out = restored(points, &lengths);
+        assert_eq!(out[0], Vec2::zeros());
+        for j in 0..8 {
+            let len = (out[j + 1] - out[j]).norm();
+            assert!((len / 0.15 - 1.0).abs() < 2e-6, "segment {j}: {len}");
+        }
+    }
+
+    #[test]
+    fn coincident_points_stay_finite() {
+        let lengths = [0.1f32, 0.1, 0.1];
+        let points = vec![
+            Vec2::zeros(),
+            Vec2::zeros(),
+            Vec2::new(0.05, 0.0),
+            Vec2::new(0.05, 0.0),
+        ];
+        let out = restored(points, &lengths);
+        assert!(
+            out.iter().all(|p| p.x.is_finite() && p.y.is_finite()),
+            "{out:?}"
+        );
+        assert_eq!(out[0], Vec2::zeros());
     }
 }
