@@ -36,10 +36,12 @@ pub(crate) fn project<const MODE: u8, const RIGID: bool>(
     // under IEEE rules, so those terms are left out at compile time, not multiplied by 0.
     let compliant = MODE != PBD && !RIGID;
     let alpha = if compliant { compliance * inv_dt2 } else { 0.0 };
-    let mut num = rest - len;
-    if compliant {
-        num -= alpha * lambda;
-    }
+    // `rest - alpha lambda` does not wait for the square root: one subtraction after it.
+    let mut num = if compliant {
+        (rest - alpha * lambda) - len
+    } else {
+        rest - len
+    };
     if MODE == PBD {
         num *= stiffness;
     }
@@ -54,7 +56,11 @@ pub(crate) fn project<const MODE: u8, const RIGID: bool>(
         cos = if agree { c0 } else { len };
     }
     // dl = num / (wsum cos / len + alpha) and the correction dl n / len, with one division.
-    let den = if compliant {
+    // Without SHAKE `cos` is `len`, and `(wsum + alpha) len` is one multiplication after
+    // the square root instead of two and an addition.
+    let den = if compliant && MODE != SHAKE {
+        (wsum + alpha) * len
+    } else if compliant {
         wsum * cos + alpha * len
     } else {
         wsum * cos
