@@ -1,8 +1,8 @@
 //! The yardstick: the fastest single-thread distance-projection sweep we can write for the
 //! cloth's constraints — flat arrays of absolute positions, no abstraction, no precision
-//! bookkeeping, colour by colour over runs of consecutive points, vectorised (AVX2 when the
-//! CPU has it). The engine's own sweep is printed beside it: the gap is what verlet's
-//! generality and its far-from-the-origin precision cost.
+//! bookkeeping, colour by colour over runs of consecutive points, vectorised (AVX2 and FMA
+//! when the CPU has them). The engine's own sweep is printed beside it: the gap is what
+//! verlet's generality and its far-from-the-origin precision cost.
 
 #![allow(dead_code)]
 
@@ -93,76 +93,83 @@ impl Yardstick {
         }
     }
 
-    /// One XPBD sweep, 4 wide (SSE2).
+    /// One XPBD sweep, 4 wide (SSE2), without fused multiply-adds.
     pub fn sweep_scalar(&mut self) {
         for k in 0..self.runs.len() {
-            self.run(k);
+            self.run::<false>(k);
         }
     }
 
-    /// One XPBD sweep, 8 wide where the CPU has AVX2.
+    /// One XPBD sweep, 8 wide with fused multiply-adds where the CPU has AVX2 and FMA.
     pub fn sweep_vector(&mut self) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 was detected.
-            unsafe { self.sweep_avx2() };
+        if avx2_fma() {
+            // SAFETY: AVX2 and FMA were detected.
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                self.sweep_avx2()
+            };
             return;
         }
         self.sweep_scalar();
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn sweep_avx2(&mut self) {
         for k in 0..self.runs.len() {
-            self.run(k);
+            self.run::<true>(k);
         }
     }
 
     /// One sweep that knows what the cloth's links have in common: one rest length, rigid,
-    /// no forces wanted. No per-link arrays at all; 8 wide where the CPU has AVX2.
+    /// no forces wanted. No per-link arrays at all; 8 wide with fused multiply-adds where
+    /// the CPU has AVX2 and FMA.
     pub fn sweep_lean(&mut self) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 was detected.
-            unsafe { self.sweep_lean_avx2() };
+        if avx2_fma() {
+            // SAFETY: AVX2 and FMA were detected.
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                self.sweep_lean_avx2()
+            };
             return;
         }
         for k in 0..self.runs.len() {
-            self.lean(k);
+            self.lean::<false>(k);
         }
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn sweep_lean_avx2(&mut self) {
         for k in 0..self.runs.len() {
-            self.lean(k);
+            self.lean::<true>(k);
         }
     }
 
     #[inline(always)]
-    fn lean(&mut self, k: usize) {
+    fn lean<const FUSED: bool>(&mut self, k: usize) {
         let Run { len, a0, b0, .. } = self.runs[k];
         let rest = self.rest[0];
         let (xa, xb, ya, yb) = run_ends(&mut self.px, &mut self.py, a0, b0, len);
         let (wa, wb) = (&self.w[a0..a0 + len], &self.w[b0..b0 + len]);
         for k in 0..len {
             let (ex, ey) = (xb[k] - xa[k], yb[k] - ya[k]);
-            let l = (ex * ex + ey * ey).sqrt();
+            let l = length::<FUSED>(ex, ey);
             let den = (wa[k] + wb[k]) * l;
             let q = (rest - l) / den;
             let s = if den > 0.0 { q } else { 0.0 };
             let (cx, cy) = (ex * s, ey * s);
-            xa[k] -= wa[k] * cx;
-            ya[k] -= wa[k] * cy;
-            xb[k] += wb[k] * cx;
-            yb[k] += wb[k] * cy;
+            move_ends::<FUSED>(
+                [wa[k], wb[k]],
+                [cx, cy],
+                [&mut xa[k], &mut ya[k]],
+                [&mut xb[k], &mut yb[k]],
+            );
         }
     }
 
     #[inline(always)]
-    fn run(&mut self, k: usize) {
+    fn run<const FUSED: bool>(&mut self, k: usize) {
         let Run { slot, len, a0, b0 } = self.runs[k];
         let (xa, xb, ya, yb) = run_ends(&mut self.px, &mut self.py, a0, b0, len);
         let (wa, wb) = (&self.w[a0..a0 + len], &self.w[b0..b0 + len]);
@@ -171,18 +178,58 @@ impl Yardstick {
         let lambda = &mut self.lambda[slot..slot + len];
         for k in 0..len {
             let (ex, ey) = (xb[k] - xa[k], yb[k] - ya[k]);
-            let l = (ex * ex + ey * ey).sqrt();
+            let l = length::<FUSED>(ex, ey);
             let alpha = compliance[k] * self.inv_dt2;
-            let num = -(l - rest[k]) - alpha * lambda[k];
+            let num = (rest[k] - alpha * lambda[k]) - l;
             let den = (wa[k] + wb[k] + alpha) * l;
             let q = num / den;
             let s = if den > 0.0 { q } else { 0.0 };
             lambda[k] += s * l;
             let (cx, cy) = (ex * s, ey * s);
-            xa[k] -= wa[k] * cx;
-            ya[k] -= wa[k] * cy;
-            xb[k] += wb[k] * cx;
-            yb[k] += wb[k] * cy;
+            move_ends::<FUSED>(
+                [wa[k], wb[k]],
+                [cx, cy],
+                [&mut xa[k], &mut ya[k]],
+                [&mut xb[k], &mut yb[k]],
+            );
+        }
+    }
+}
+
+/// Whether the CPU has AVX2 and FMA (the vectorised sweeps' instruction set).
+fn avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// `|(ex, ey)|`, with one fused multiply-add when `FUSED`.
+#[inline(always)]
+fn length<const FUSED: bool>(ex: f32, ey: f32) -> f32 {
+    if FUSED {
+        ex.mul_add(ex, ey * ey).sqrt()
+    } else {
+        (ex * ex + ey * ey).sqrt()
+    }
+}
+
+/// Moves end `a` by `-w_a c` and end `b` by `+w_b c`, fused when `FUSED`.
+#[inline(always)]
+fn move_ends<const FUSED: bool>(
+    [wa, wb]: [f32; 2],
+    c: [f32; 2],
+    a: [&mut f32; 2],
+    b: [&mut f32; 2],
+) {
+    for ((pa, pb), c) in a.into_iter().zip(b).zip(c) {
+        if FUSED {
+            *pa = (-wa).mul_add(c, *pa);
+            *pb = wb.mul_add(c, *pb);
+        } else {
+            *pa -= wa * c;
+            *pb += wb * c;
         }
     }
 }

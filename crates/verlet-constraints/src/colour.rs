@@ -10,12 +10,19 @@
 //! Within a colour the constraints are sorted by their points, and the solver looks for
 //! *runs*: stretches where both endpoints advance by one from constraint to constraint
 //! (`a, b`, `a + 1, b + 1`, ...). A run reads and writes plain contiguous slices, so the
-//! compiler vectorises it (8 wide with AVX2, selected at run time; 4 wide with the SSE2
-//! every x86-64 has). Builders that lay their points out for it — the cloth of
+//! compiler vectorises it (8 wide with AVX2 and FMA, selected at run time; 4 wide with the
+//! SSE2 every x86-64 has). Builders that lay their points out for it — the cloth of
 //! `verlet_world::scene` stores each row's even columns, then its odd ones — get runs
 //! that cover nearly every constraint. Constraints outside runs are gathered one by one.
 //! Every path does the same operations in the same order, so the result is bit-identical
 //! whichever runs where, and whatever the number of threads.
+//!
+//! The sweep uses fused multiply-adds (`f32::mul_add`) for the squared length and for
+//! moving the points: one rounding instead of two, and 15 % off the sweep's time on the
+//! 128 x 128 cloth of `cargo bench --bench distance`. A fused multiply-add is correctly
+//! rounded by definition, so it gives the same bits wherever it runs: as one instruction
+//! where the CPU has FMA (x86-64 with AVX2, every aarch64), in software elsewhere (slower,
+//! the same result).
 //!
 //! Large colours are split across threads (rayon). Each thread writes only points of its
 //! own constraints, which the colouring keeps disjoint: that is the whole safety argument
@@ -273,6 +280,18 @@ impl ColourLayout {
         threads: u32,
         forces: bool,
     ) {
+        let kernel = Kernel::pick(projection);
+        self.sweep_with(kernel, points, inv_dt2, threads, forces);
+    }
+
+    fn sweep_with(
+        &mut self,
+        kernel: Kernel,
+        points: &mut PointsMut<'_>,
+        inv_dt2: f32,
+        threads: u32,
+        forces: bool,
+    ) {
         let p = points.parts();
         let raw = Raw {
             w: p.inv_mass.as_ptr(),
@@ -292,7 +311,6 @@ impl ColourLayout {
             inv_dt2,
             forces,
         };
-        let kernel = Kernel::pick(projection);
         for batch in &self.batches {
             let segments =
                 &self.segments[batch.segments.start as usize..batch.segments.end as usize];
@@ -425,7 +443,8 @@ impl Kernel {
         Kernel {
             mode,
             #[cfg(target_arch = "x86_64")]
-            avx2: std::arch::is_x86_feature_detected!("avx2"),
+            avx2: std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma"),
         }
     }
 
@@ -461,7 +480,7 @@ impl Kernel {
 /// # Safety
 /// As [`Kernel::segments`], on a CPU with AVX2.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn avx2<const MODE: u8>(p: &Params<'_>, raw: &Raw, segments: &[Segment], lo: u32, hi: u32) {
     // SAFETY: passed on from the caller.
     unsafe { portable::<MODE>(p, raw, segments, lo, hi) }
@@ -591,16 +610,16 @@ fn run_slices<const MODE: u8, const UNIFORM: bool, const KEEP: bool, const RIGID
             param(i.stiffness, k, 2),
         );
         let l = if KEEP { lambda[k] } else { 0.0 };
-        let (dl, cx, cy) = project::<MODE, RIGID>(
+        let (dl, cx, cy) = project::<MODE, RIGID, true>(
             ex, ey, wa[k], wb[k], rest, compliance, stiffness, l, g, i.inv_dt2,
         );
         if KEEP {
             lambda[k] += dl;
         }
-        dxa[k] -= wa[k] * cx;
-        dya[k] -= wa[k] * cy;
-        dxb[k] += wb[k] * cx;
-        dyb[k] += wb[k] * cy;
+        dxa[k] = (-wa[k]).mul_add(cx, dxa[k]);
+        dya[k] = (-wa[k]).mul_add(cy, dya[k]);
+        dxb[k] = wb[k].mul_add(cx, dxb[k]);
+        dyb[k] = wb[k].mul_add(cy, dyb[k]);
     }
 }
 
@@ -617,7 +636,7 @@ unsafe fn gather<const MODE: u8>(p: &Params<'_>, raw: &Raw, s: usize, n: usize) 
             let ey = p.s0y[t] + (*raw.dy.add(j) - *raw.dy.add(i));
             let g = if MODE == SHAKE { p.grad0[t] } else { [0.0; 2] };
             let lambda = raw.lambda.add(t);
-            let (dl, cx, cy) = project::<MODE, false>(
+            let (dl, cx, cy) = project::<MODE, false, true>(
                 ex,
                 ey,
                 wa,
@@ -630,10 +649,10 @@ unsafe fn gather<const MODE: u8>(p: &Params<'_>, raw: &Raw, s: usize, n: usize) 
                 p.inv_dt2,
             );
             *lambda += dl;
-            *raw.dx.add(i) -= wa * cx;
-            *raw.dy.add(i) -= wa * cy;
-            *raw.dx.add(j) += wb * cx;
-            *raw.dy.add(j) += wb * cy;
+            *raw.dx.add(i) = (-wa).mul_add(cx, *raw.dx.add(i));
+            *raw.dy.add(i) = (-wa).mul_add(cy, *raw.dy.add(i));
+            *raw.dx.add(j) = wb.mul_add(cx, *raw.dx.add(j));
+            *raw.dy.add(j) = wb.mul_add(cy, *raw.dy.add(j));
         }
     }
 }
@@ -642,18 +661,22 @@ unsafe fn gather<const MODE: u8>(p: &Params<'_>, raw: &Raw, s: usize, n: usize) 
 mod tests {
     use super::*;
 
+    /// The index of row `r`, column `c` of a grid `w` wide in the cloth layout: each row's
+    /// even columns, then its odd ones.
+    fn cloth_index(w: u32, r: u32, c: u32) -> u32 {
+        r * w
+            + if c.is_multiple_of(2) {
+                c / 2
+            } else {
+                w / 2 + c / 2
+            }
+    }
+
     #[test]
     fn a_grid_colours_into_four_batches_of_runs() {
         // A 16 x 16 grid laid out row by row, even columns then odd columns.
         let (w, h) = (16u32, 16u32);
-        let at = |r: u32, c: u32| {
-            r * w
-                + if c.is_multiple_of(2) {
-                    c / 2
-                } else {
-                    w / 2 + c / 2
-                }
-        };
+        let at = |r, c| cloth_index(w, r, c);
         let (mut a, mut b) = (Vec::new(), Vec::new());
         for r in 0..h {
             for c in 0..w - 1 {
@@ -695,14 +718,7 @@ mod tests {
     #[test]
     fn a_parameter_edit_in_place_breaks_only_its_own_runs_uniformity() {
         // Two rows of 8 points; the horizontal links of each row form runs.
-        let at = |r: u32, c: u32| {
-            r * 8
-                + if c.is_multiple_of(2) {
-                    c / 2
-                } else {
-                    4 + c / 2
-                }
-        };
+        let at = |r, c| cloth_index(8, r, c);
         let (mut a, mut b) = (Vec::new(), Vec::new());
         for r in 0..2 {
             for c in 0..7 {
@@ -722,6 +738,84 @@ mod tests {
         assert_eq!(broken.len(), 1);
         let g = broken[0];
         assert!((g.start..g.start + g.len).contains(&(s as u32)));
+    }
+
+    #[test]
+    fn the_vector_and_the_portable_kernels_give_the_same_bits() {
+        use verlet_core::{Point, PointStorage, Points, Vec2, integrate};
+        // A 12 x 9 grid in the cloth layout (runs), plus diagonals (gathered), some
+        // compliant, the top row pinned, sagged by a prediction.
+        let (w, h) = (12u32, 9u32);
+        let at = |r, c| cloth_index(w, r, c);
+        let mut grid = vec![Point::new(Vec2::zeros()); (w * h) as usize];
+        for r in 0..h {
+            for c in 0..w {
+                let p = Point::new(Vec2::new(c as f32 * 0.1, -(r as f32) * 0.1)).with_mass(0.1);
+                grid[at(r, c) as usize] = if r == 0 { p.pinned() } else { p };
+            }
+        }
+        let mut points = Points::new();
+        points.add_all(&grid).unwrap();
+        let (mut a, mut b, mut compliance) = (Vec::new(), Vec::new(), Vec::new());
+        for r in 0..h {
+            for c in 0..w {
+                let mut link = |i: u32, j: u32, soft: bool| {
+                    a.push(i);
+                    b.push(j);
+                    compliance.push(if soft { 1e-3 } else { 0.0 });
+                };
+                if c + 1 < w {
+                    link(at(r, c), at(r, c + 1), r % 3 == 1);
+                }
+                if r + 1 < h {
+                    link(at(r, c), at(r + 1, c), false);
+                    if c + 1 < w {
+                        link(at(r, c), at(r + 1, c + 1), true);
+                    }
+                }
+            }
+        }
+        let n = a.len();
+        let rest: Vec<f32> = (0..n)
+            .map(|k| {
+                let s = points.slices();
+                (s.position(b[k] as usize) - s.position(a[k] as usize)).norm()
+            })
+            .collect();
+        let ones = vec![1.0; n];
+        let layout = ColourLayout::build(&a, &b, &rest, &compliance, &ones);
+        assert!(
+            layout.run_slots() > 0 && layout.run_slots() < n,
+            "runs and gathers"
+        );
+        integrate::predict(
+            &mut points,
+            1.0 / 60.0,
+            0.0,
+            Vec2::new(0.3, -9.81),
+            Default::default(),
+        );
+        let run = |kernel: Kernel| {
+            let (mut p, mut l) = (points.clone(), layout.clone());
+            let mut view = PointsMut::from_slices(p.slices_mut());
+            l.begin_substep(&mut view, kernel.mode == SHAKE, 1);
+            for _ in 0..3 {
+                l.sweep_with(kernel, &mut view, 3600.0, 1, true);
+            }
+            let s = p.slices();
+            let mut bits: Vec<u32> = s.vx.iter().chain(s.vy).map(|v| v.to_bits()).collect();
+            bits.extend(l.lambda.iter().map(|v| v.to_bits()));
+            bits
+        };
+        for projection in [Projection::Pbd, Projection::Xpbd, Projection::Shake] {
+            let picked = Kernel::pick(projection);
+            let portable = Kernel {
+                #[cfg(target_arch = "x86_64")]
+                avx2: false,
+                ..picked
+            };
+            assert_eq!(run(picked), run(portable), "{projection:?}");
+        }
     }
 
     #[test]

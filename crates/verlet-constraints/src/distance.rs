@@ -440,7 +440,7 @@ impl DistanceConstraints {
             let ex = (sx[j] - sx[i]) + (dx[j] - dx[i]);
             let ey = (sy[j] - sy[i]) + (dy[j] - dy[i]);
             let g = if MODE == SHAKE { grad0[k] } else { [0.0; 2] };
-            let (dl, cx, cy) = project::<MODE, false>(
+            let (dl, cx, cy) = project::<MODE, false, false>(
                 ex,
                 ey,
                 w[i],

@@ -18,7 +18,7 @@ pub(crate) const SHAKE: u8 = 2;
 /// inverse mass).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn project<const MODE: u8, const RIGID: bool>(
+pub(crate) fn project<const MODE: u8, const RIGID: bool, const FUSED: bool>(
     ex: f32,
     ey: f32,
     wa: f32,
@@ -30,7 +30,11 @@ pub(crate) fn project<const MODE: u8, const RIGID: bool>(
     grad0: [f32; 2],
     inv_dt2: f32,
 ) -> (f32, f32, f32) {
-    let len = (ex * ex + ey * ey).sqrt();
+    let len = if FUSED {
+        ex.mul_add(ex, ey * ey).sqrt()
+    } else {
+        (ex * ex + ey * ey).sqrt()
+    };
     let wsum = wa + wb;
     // PBD has no compliance, and a rigid run none either: `0 * x` cannot be folded away
     // under IEEE rules, so those terms are left out at compile time, not multiplied by 0.
