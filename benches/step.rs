@@ -21,9 +21,20 @@ use verlet::prelude::*;
 type Build = fn(&mut World);
 
 fn rope_64(w: &mut World) {
+    rope_64_with(w, Solver::default());
+}
+
+/// The rope on the coloured solver: its two colours (even and odd links) have no
+/// projection waiting on another.
+fn rope_64_coloured(w: &mut World) {
+    rope_64_with(w, Solver::Coloured);
+}
+
+fn rope_64_with(w: &mut World, solver: Solver) {
     let links = w
         .add_stage(DistanceConstraints::new(Projection::Xpbd))
         .unwrap();
+    w.edit_stage(links, |d, _| d.set_solver(solver)).unwrap();
     scene::rope(w, links, &RopeSpec::new(vec2(0.0, 0.0), vec2(3.2, 0.0), 63)).unwrap();
 }
 
@@ -137,6 +148,16 @@ fn summary() {
             default.as_secs_f64() / seed.as_secs_f64()
         );
     }
+    let mut a = world(rope_64_coloured, 1, 7);
+    let same = median(15, 10, || a.step(1.0 / 60.0).unwrap());
+    let mut b = world(rope_64_coloured, 8, 2);
+    let default = median(15, 10, || b.step(1.0 / 60.0).unwrap());
+    println!(
+        "{:<15} verlet 1 x 7 {:>10.1} us; verlet 8 x 2 {:>10.1} us (the same rope, coloured solver)",
+        "rope 64",
+        same.as_secs_f64() * 1e6,
+        default.as_secs_f64() * 1e6
+    );
     sleep_summary();
 }
 
