@@ -461,3 +461,39 @@ fn invalid_sleep_settings_are_rejected() {
         assert_eq!(w.config().sleep, None);
     }
 }
+
+#[test]
+fn a_rope_at_rest_below_the_origin_never_keeps_subnormal_coordinates() {
+    // Released level, the rope swings down and, damped, comes to rest along the y axis:
+    // its x coordinates and velocities decay towards zero, into the range where squaring
+    // them underflows (and x86 arithmetic slows down by an order of magnitude). The world's
+    // periodic flush takes such values to exactly zero within FLUSH_EVERY steps.
+    let (mut w, _) = rope_world_with(WorldConfig {
+        damping: Damping::from_rate(1.0).unwrap(),
+        ..Default::default()
+    });
+    let tiny = |v: f32| v != 0.0 && !(v * v).is_normal();
+    let (mut run, mut longest, mut seen) = (0u64, 0u64, false);
+    for _ in 0..60 * 150 {
+        w.step(1.0 / 60.0).unwrap();
+        let any = (0..w.points().len()).any(|i| {
+            let (p, v) = (
+                w.points().position(i).unwrap(),
+                w.points().velocity(i).unwrap(),
+            );
+            tiny(p.x) || tiny(v.x)
+        });
+        run = if any { run + 1 } else { 0 };
+        longest = longest.max(run);
+        seen |= any;
+    }
+    assert!(
+        seen,
+        "the rope never got that still: the test proves nothing"
+    );
+    assert!(
+        longest <= verlet::world::FLUSH_EVERY,
+        "tiny values lasted {longest} steps"
+    );
+    assert!((0..w.points().len()).all(|i| w.points().position(i).unwrap().x == 0.0));
+}

@@ -7,7 +7,10 @@
 //!    mean of this substep and the previous one. The velocity slots now hold displacements
 //!    `d` and the solver stages correct them.
 //! 2. [`commit`]: `x <- x + d` and `v <- d / h`, the rounding of the sum carried to the
-//!    next substep (see [`crate::points`]). Results below 1e-18 are flushed to zero.
+//!    next substep (see [`crate::points`]).
+//!
+//! Now and then (`verlet_world::FLUSH_EVERY`) the world commits with [`commit_flush`],
+//! which also sets positions, velocities and residuals below 2^-60 to zero.
 //!
 //! With a constant `h` this is exactly position Verlet, `x' = 2x - x_prev + a h^2` (in its
 //! summed form, see [`crate::points`]). With a varying `h` the mean `h_avg` makes it the
@@ -89,22 +92,56 @@ fn predict_slices(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, dam
 /// never committed: that point keeps its position and comes to rest. Returns how many
 /// points were repaired that way, which the world reports in its stats.
 pub fn commit<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
-    commit_slices(points.slices_mut(), h)
+    commit_slices::<false>(points.slices_mut(), h)
+}
+
+/// [`commit`], and every committed position, velocity and residual smaller than [`TINY`]
+/// set to zero.
+///
+/// A body at rest decays towards zero geometrically: a rope hanging from the origin ends
+/// with x coordinates of 1e-44. On x86 every operation that reads or produces a subnormal
+/// costs a microcode assist, and squaring anything below 2^-63 produces one, so the solver
+/// slows down once coordinates or velocities get that small (a 64-point rope at rest:
+/// 40 % slower). The flush moves a point by less than 1e-18 m. It is an ordinary
+/// comparison, not the CPU's flush-to-zero mode, so every target and thread gives the same
+/// bits. The world commits this way on the last substep of every 16th step: on every
+/// substep the flush cost a points-only world 40 % of its integration time.
+pub fn commit_flush<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
+    commit_slices::<true>(points.slices_mut(), h)
 }
 
 /// [`commit`] split across `threads` threads of the current rayon pool when there are
 /// enough points to pay for it; the same result for any `threads`.
 #[cfg(feature = "parallel")]
 pub fn commit_parallel<S: PointStorage + ?Sized>(points: &mut S, h: f32, threads: u32) -> usize {
+    commit_in_parts::<false>(points.slices_mut(), h, threads)
+}
+
+/// [`commit_flush`] split across `threads` threads of the current rayon pool when there
+/// are enough points to pay for it; the same result for any `threads`.
+#[cfg(feature = "parallel")]
+pub fn commit_flush_parallel<S: PointStorage + ?Sized>(
+    points: &mut S,
+    h: f32,
+    threads: u32,
+) -> usize {
+    commit_in_parts::<true>(points.slices_mut(), h, threads)
+}
+
+#[cfg(feature = "parallel")]
+fn commit_in_parts<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32, threads: u32) -> usize {
     let repaired = std::sync::atomic::AtomicUsize::new(0);
     let count = |s: PointSlicesMut<'_>| {
-        repaired.fetch_add(commit_slices(s, h), std::sync::atomic::Ordering::Relaxed);
+        repaired.fetch_add(
+            commit_slices::<FLUSH>(s, h),
+            std::sync::atomic::Ordering::Relaxed,
+        );
     };
-    in_parts(points.slices_mut(), threads, &count);
+    in_parts(s, threads, &count);
     repaired.into_inner()
 }
 
-fn commit_slices(s: PointSlicesMut<'_>, h: f32) -> usize {
+fn commit_slices<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize {
     let n = s.len();
     let PointSlicesMut {
         x,
@@ -124,12 +161,13 @@ fn commit_slices(s: PointSlicesMut<'_>, h: f32) -> usize {
         if nx.is_finite() && ny.is_finite() && ex.is_finite() && ey.is_finite() {
             // Divide, not multiply by 1 / h: h * fl(1 / h) is not 1, and the round trip
             // v -> v h -> v would then drift by the same factor every substep.
-            vx[i] = flush((vx[i] - rx[i]) / h);
-            vy[i] = flush((vy[i] - ry[i]) / h);
-            x[i] = flush(nx);
-            y[i] = flush(ny);
-            rx[i] = flush(ex);
-            ry[i] = flush(ey);
+            let f = |v: f32| if FLUSH && v.abs() < TINY { 0.0 } else { v };
+            vx[i] = f((vx[i] - rx[i]) / h);
+            vy[i] = f((vy[i] - ry[i]) / h);
+            x[i] = f(nx);
+            y[i] = f(ny);
+            rx[i] = f(ex);
+            ry[i] = f(ey);
         } else {
             vx[i] = 0.0;
             vy[i] = 0.0;
@@ -162,23 +200,9 @@ fn in_parts(s: PointSlicesMut<'_>, threads: u32, work: &(impl Fn(PointSlicesMut<
     );
 }
 
-/// Below this magnitude (2^-60, about 8.7e-19) a committed position, velocity or residual
-/// is flushed to zero.
-const TINY: f32 = 1.0 / 1_152_921_504_606_846_976.0;
-
-/// `v`, or 0 when `|v| <` [`TINY`].
-///
-/// A body at rest decays towards zero geometrically: a rope hanging from the origin ends
-/// with x coordinates of 1e-44. On x86 every operation that reads or produces a subnormal
-/// costs a microcode assist, and squaring anything below 2^-63 produces one, so the solver
-/// slows down once coordinates or velocities get that small (a 64-point rope at rest:
-/// 40 % slower). The flush moves a point by less than 1e-18 m. It is an ordinary
-/// comparison, not the CPU's flush-to-zero mode, so every target and thread gives the same
-/// bits.
-#[inline(always)]
-fn flush(v: f32) -> f32 {
-    if v.abs() < TINY { 0.0 } else { v }
-}
+/// Below this magnitude (2^-60, about 8.7e-19) [`commit_flush`] sets a position, velocity
+/// or residual to zero.
+pub const TINY: f32 = 1.0 / 1_152_921_504_606_846_976.0;
 
 /// Knuth's two-sum: `a + b = s + e` exactly, with `s` the rounded sum.
 #[inline(always)]
@@ -302,8 +326,9 @@ mod subnormals {
         let damping = Damping::from_rate(20.0).unwrap();
         let h = 1.0 / 60.0;
         for _ in 0..600 {
+            // One step of one substep, as the world runs it.
             predict(&mut p, h, h, Vec2::zeros(), damping);
-            commit(&mut p, h);
+            commit_flush(&mut p, h);
             let s = p.slices();
             for v in [s.x[0], s.y[0], s.vx[0], s.vy[0], s.rx[0], s.ry[0]] {
                 // Nothing whose square would underflow.

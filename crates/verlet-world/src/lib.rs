@@ -40,6 +40,6 @@ pub mod world;
 pub use error::WorldError;
 pub use stats::{StageStats, StepStats};
 pub use world::{
-    MAX_ITERATIONS, MAX_SUBSTEPS, MAX_THREADS, MIN_SUBSTEP, PARALLEL_MIN_POINTS, Sleep,
-    StageHandle, World, WorldConfig,
+    FLUSH_EVERY, MAX_ITERATIONS, MAX_SUBSTEPS, MAX_THREADS, MIN_SUBSTEP, PARALLEL_MIN_POINTS,
+    Sleep, StageHandle, World, WorldConfig,
 };

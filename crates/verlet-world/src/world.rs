@@ -28,6 +28,13 @@ pub const MAX_THREADS: u32 = 256;
 /// one thread; see `cargo bench --bench distance`).
 pub const PARALLEL_MIN_POINTS: usize = 32 * 1024;
 
+/// A world flushes positions and velocities below [`integrate::TINY`] to zero once in this
+/// many steps ([`integrate::commit_flush`]). Values decay into that range over many frames
+/// and zero stays zero, so an occasional flush keeps the solver out of subnormal
+/// arithmetic. On every step it cost a world of points alone 4-5 % of its time
+/// (`cargo bench --bench integration`); once in 16 steps it is within that bench's noise.
+pub const FLUSH_EVERY: u64 = 16;
+
 /// The world's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorldConfig {
@@ -55,7 +62,9 @@ pub struct WorldConfig {
 /// for `time` on end.
 ///
 /// The whole world is one island: one moving point keeps every body awake. A world that
-/// holds independent bodies that should sleep apart can be split into several worlds.
+/// holds independent bodies that should sleep apart can be split into several worlds. A
+/// stage that starts moving points on a clock of its own (an animation, a motor) is not
+/// called while the world sleeps: whoever starts it calls [`World::wake`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sleep {
     /// The speed (m/s, finite and >= 0) below which a point counts as still.
@@ -183,12 +192,16 @@ static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
 /// 3. runs `iterations` solver iterations, each calling every active stage's
 ///    [`Stage::solve`] in [`Phase`](verlet_core::Phase) order (drive, constraints,
 ///    contacts), registration order within a phase;
-/// 4. commits positions and velocities ([`integrate::commit`]);
+/// 4. commits positions and velocities ([`integrate::commit`]; on the last substep of
+///    every [`FLUSH_EVERY`]th step [`integrate::commit_flush`], which also sets values too
+///    small to matter to zero);
 /// 5. ends the substep in every active stage, for velocity-level work
 ///    ([`Stage::end_substep`]).
 ///
 /// Then it clears the accumulated forces and, when profiling is on, records each stage's
-/// time and worst error in [`World::stats`]. A stage without work is never called.
+/// time and worst error in [`World::stats`]. A stage without work is never called. With
+/// sleeping on ([`WorldConfig::sleep`]) a world whose points have all been still for long
+/// enough falls asleep, and its steps do nothing until a change wakes it.
 pub struct World {
     points: Points,
     stages: Vec<Entry>,
@@ -642,7 +655,10 @@ impl World {
                     }
                 }
             }
-            repaired += clock.integrate(|| commit(&mut self.points, h, threads));
+            // Every FLUSH_EVERY steps the last commit also flushes values too small to
+            // matter.
+            let flush = substep + 1 == substeps && self.stats.steps.is_multiple_of(FLUSH_EVERY);
+            repaired += clock.integrate(|| commit(&mut self.points, h, threads, flush));
             {
                 let mut view = VelocitiesMut::from_slices(self.points.slices_mut());
                 for &pos in &self.active {
@@ -736,13 +752,21 @@ fn predict(points: &mut Points, h: f32, h_prev: f32, g: Vec2, damping: Damping, 
 
 /// Integration's second half, across threads when the world has them.
 #[inline]
-fn commit(points: &mut Points, h: f32, threads: u32) -> usize {
+fn commit(points: &mut Points, h: f32, threads: u32, flush: bool) -> usize {
     #[cfg(feature = "parallel")]
     if threads > 1 {
-        return integrate::commit_parallel(points, h, threads);
+        return if flush {
+            integrate::commit_flush_parallel(points, h, threads)
+        } else {
+            integrate::commit_parallel(points, h, threads)
+        };
     }
     let _ = threads;
-    integrate::commit(points, h)
+    if flush {
+        integrate::commit_flush(points, h)
+    } else {
+        integrate::commit(points, h)
+    }
 }
 
 /// Times closures into the stats when profiling is on; runs them bare when it is off.
