@@ -430,6 +430,7 @@ struct Params<'a> {
 struct Kernel {
     mode: u8,
     #[cfg(target_arch = "x86_64")]
+    /// Whether the CPU has AVX2 and FMA, for the 8-wide fused path.
     avx2: bool,
 }
 
@@ -456,7 +457,7 @@ impl Kernel {
     unsafe fn segments(&self, p: &Params<'_>, raw: &Raw, segments: &[Segment], lo: u32, hi: u32) {
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
-            // SAFETY: AVX2 is present; the caller's contract is passed on.
+            // SAFETY: AVX2 and FMA are present; the caller's contract is passed on.
             unsafe {
                 match self.mode {
                     PBD => avx2::<PBD>(p, raw, segments, lo, hi),
@@ -478,7 +479,7 @@ impl Kernel {
 }
 
 /// # Safety
-/// As [`Kernel::segments`], on a CPU with AVX2.
+/// As [`Kernel::segments`], on a CPU with AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn avx2<const MODE: u8>(p: &Params<'_>, raw: &Raw, segments: &[Segment], lo: u32, hi: u32) {

@@ -103,10 +103,10 @@ pub fn commit<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
 /// costs a microcode assist, and squaring anything below 2^-63 produces one, so the solver
 /// slows down once coordinates or velocities get that small (a 64-point rope at rest on the
 /// coloured solver stepped in 9.6 µs instead of 6.4). The flush moves a point by less than
-/// 1e-18 m. It is an ordinary
-/// comparison, not the CPU's flush-to-zero mode, so every target and thread gives the same
-/// bits. The world commits this way on the last substep of every 16th step: in every
-/// commit the flush made integration 38 % slower (`cargo bench --bench integration`).
+/// 1e-18 m. It is an ordinary comparison, not the CPU's flush-to-zero mode, so every
+/// target and thread gives the same bits. The world commits this way on the last substep
+/// of every 16th step: in every commit the flush made integration 38 % slower
+/// (`cargo bench --bench integration`).
 pub fn commit_flush<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
     commit_slices::<true>(points.slices_mut(), h)
 }
@@ -327,7 +327,7 @@ mod subnormals {
         let damping = Damping::from_rate(20.0).unwrap();
         let h = 1.0 / 60.0;
         for _ in 0..600 {
-            // One step of one substep, as the world runs it.
+            // A substep whose commit flushes, as every 16th step of a world ends.
             predict(&mut p, h, h, Vec2::zeros(), damping);
             commit_flush(&mut p, h);
             let s = p.slices();
@@ -336,8 +336,8 @@ mod subnormals {
                 assert!(v == 0.0 || (v * v).is_normal(), "{v:e}");
             }
         }
-        // Damping took the velocity below 1e-18: it is now exactly zero, and so is the
-        // position.
+        // Everything started below 1e-18: the first commit set it to exactly zero, and
+        // zero stays zero.
         assert_eq!(p.velocity(0), Some(Vec2::zeros()));
         assert_eq!(p.position(0), Some(Vec2::zeros()));
     }
