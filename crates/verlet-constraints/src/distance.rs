@@ -435,10 +435,19 @@ impl DistanceConstraints {
         } else {
             &[][..]
         };
+        // The `b` end of the previous constraint and its displacement, kept in registers:
+        // along a chain it is this constraint's `a` end, and reading it back from memory
+        // would put a store-to-load round trip on the chain of dependent projections.
+        let mut last = (usize::MAX, 0.0f32, 0.0f32);
         for k in 0..n {
             let (i, j) = (a[k] as usize, b[k] as usize);
-            let ex = (sx[j] - sx[i]) + (dx[j] - dx[i]);
-            let ey = (sy[j] - sy[i]) + (dy[j] - dy[i]);
+            let (dxi, dyi) = if i == last.0 {
+                (last.1, last.2)
+            } else {
+                (dx[i], dy[i])
+            };
+            let ex = (sx[j] - sx[i]) + (dx[j] - dxi);
+            let ey = (sy[j] - sy[i]) + (dy[j] - dyi);
             let g = if MODE == SHAKE { grad0[k] } else { [0.0; 2] };
             let (dl, cx, cy) = project::<MODE, false, false>(
                 ex,
@@ -453,10 +462,12 @@ impl DistanceConstraints {
                 inv_dt2,
             );
             lambda[k] += dl;
-            dx[i] -= w[i] * cx;
-            dy[i] -= w[i] * cy;
-            dx[j] += w[j] * cx;
-            dy[j] += w[j] * cy;
+            dx[i] = dxi - w[i] * cx;
+            dy[i] = dyi - w[i] * cy;
+            let (dxj, dyj) = (dx[j] + w[j] * cx, dy[j] + w[j] * cy);
+            dx[j] = dxj;
+            dy[j] = dyj;
+            last = (j, dxj, dyj);
         }
     }
 }
