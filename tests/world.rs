@@ -466,7 +466,7 @@ fn invalid_sleep_settings_are_rejected() {
 fn a_rope_at_rest_below_the_origin_never_keeps_subnormal_coordinates() {
     // Released level, the rope swings down and, damped, comes to rest along the y axis:
     // its x coordinates and velocities decay towards zero, into the range where squaring
-    // them underflows (and x86 arithmetic slows down by an order of magnitude). The world's
+    // them underflows (where x86 arithmetic takes microcode assists). The world's
     // periodic flush takes such values to exactly zero within FLUSH_EVERY steps.
     let (mut w, _) = rope_world_with(WorldConfig {
         damping: Damping::from_rate(1.0).unwrap(),
