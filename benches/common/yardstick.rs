@@ -95,54 +95,47 @@ impl Yardstick {
 
     /// One XPBD sweep, 4 wide (SSE2), without fused multiply-adds.
     pub fn sweep_scalar(&mut self) {
-        for k in 0..self.runs.len() {
-            self.run::<false>(k);
-        }
+        self.sweep::<false, false>();
     }
 
     /// One XPBD sweep, 8 wide with fused multiply-adds where the CPU has AVX2 and FMA.
     pub fn sweep_vector(&mut self) {
-        if avx2_fma() {
-            // SAFETY: AVX2 and FMA were detected.
-            #[cfg(target_arch = "x86_64")]
-            unsafe {
-                self.sweep_avx2()
-            };
-            return;
-        }
-        self.sweep_scalar();
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn sweep_avx2(&mut self) {
-        for k in 0..self.runs.len() {
-            self.run::<true>(k);
-        }
+        self.sweep_fastest::<false>();
     }
 
     /// One sweep that knows what the cloth's links have in common: one rest length, rigid,
     /// no forces wanted. No per-link arrays at all; 8 wide with fused multiply-adds where
     /// the CPU has AVX2 and FMA.
     pub fn sweep_lean(&mut self) {
-        if avx2_fma() {
+        self.sweep_fastest::<true>();
+    }
+
+    /// The sweep, `LEAN` or not, on the fastest instruction set the CPU has.
+    fn sweep_fastest<const LEAN: bool>(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
             // SAFETY: AVX2 and FMA were detected.
-            #[cfg(target_arch = "x86_64")]
-            unsafe {
-                self.sweep_lean_avx2()
-            };
+            unsafe { self.sweep_avx2::<LEAN>() };
             return;
         }
-        for k in 0..self.runs.len() {
-            self.lean::<false>(k);
-        }
+        self.sweep::<LEAN, false>();
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn sweep_lean_avx2(&mut self) {
+    unsafe fn sweep_avx2<const LEAN: bool>(&mut self) {
+        self.sweep::<LEAN, true>();
+    }
+
+    #[inline(always)]
+    fn sweep<const LEAN: bool, const FUSED: bool>(&mut self) {
         for k in 0..self.runs.len() {
-            self.lean::<true>(k);
+            if LEAN {
+                self.lean::<FUSED>(k);
+            } else {
+                self.run::<FUSED>(k);
+            }
         }
     }
 
@@ -194,15 +187,6 @@ impl Yardstick {
             );
         }
     }
-}
-
-/// Whether the CPU has AVX2 and FMA (the vectorised sweeps' instruction set).
-fn avx2_fma() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma");
-    #[cfg(not(target_arch = "x86_64"))]
-    false
 }
 
 /// `|(ex, ey)|`, with one fused multiply-add when `FUSED`.

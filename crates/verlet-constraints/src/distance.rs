@@ -24,6 +24,7 @@
 
 use std::ops::Range;
 
+use verlet_core::math::solve_tridiagonal;
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::Projection;
@@ -749,31 +750,14 @@ fn assemble_blocks(sc: &mut TreeScratch, trees: &TreeLayout, t: usize, points: &
 fn solve_chain(sc: &mut TreeScratch, trees: &TreeLayout, t: usize, points: &PointsMut<'_>) -> bool {
     let links = trees.tree_links(t);
     let pts = trees.tree_points(t);
-    for q in 0..links.len() {
-        if q > 0 {
-            let factor = sc.lower[q - 1] / sc.diag[q - 1];
-            sc.diag[q] -= factor * sc.upper[q - 1];
-            sc.rhs[q] -= factor * sc.rhs[q - 1];
-        }
-        let pivot = sc.diag[q];
-        if pivot.is_nan() || pivot.abs() <= f32::MIN_POSITIVE {
-            return false;
-        }
-        if let Some(next) = links.get(q + 1) {
-            let p = links[q].pivot as usize;
-            let s = side(&links[q], p) * side(next, p) * points.inv_mass(pts[p] as usize);
-            sc.upper[q] = s * dot(sc.unit[q], sc.along[q + 1]);
-            sc.lower[q] = s * dot(sc.unit[q + 1], sc.along[q]);
-        }
+    let n = links.len();
+    for (q, pair) in links.windows(2).enumerate() {
+        let p = pair[0].pivot as usize;
+        let s = side(&pair[0], p) * side(&pair[1], p) * points.inv_mass(pts[p] as usize);
+        sc.upper[q] = s * dot(sc.unit[q], sc.along[q + 1]);
+        sc.lower[q] = s * dot(sc.unit[q + 1], sc.along[q]);
     }
-    for q in (0..links.len()).rev() {
-        let mut x = sc.rhs[q];
-        if q + 1 < links.len() {
-            x -= sc.upper[q] * sc.rhs[q + 1];
-        }
-        sc.rhs[q] = x / sc.diag[q];
-    }
-    true
+    solve_tridiagonal(&mut sc.diag[..n], &sc.lower, &sc.upper, &mut sc.rhs[..n])
 }
 
 /// Solves tree `t`'s system in place by leaf-first elimination (no fill; see

@@ -102,7 +102,7 @@ pub fn commit<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
 /// with x coordinates of 1e-44. On x86 every operation that reads or produces a subnormal
 /// costs a microcode assist, and squaring anything below 2^-63 produces one, so the solver
 /// slows down once coordinates or velocities get that small (a 64-point rope at rest on the
-/// coloured solver stepped in 9.6 µs instead of 6.4). The flush moves a point by less than
+/// coloured solver stepped in 6.2 µs instead of 4.9). The flush moves a point by less than
 /// 1e-18 m. It is an ordinary comparison, not the CPU's flush-to-zero mode, so every
 /// target and thread gives the same bits. The world commits this way on the last substep
 /// of every 16th step: in every commit the flush made integration 38 % slower

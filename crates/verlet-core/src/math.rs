@@ -25,6 +25,42 @@ pub fn cross(a: Vec2, b: Vec2) -> f32 {
     a.x * b.y - a.y * b.x
 }
 
+/// Solves the tridiagonal system `A x = rhs` in place by the Thomas algorithm: `A` has the
+/// diagonal `diag`, `upper[q] = A[q][q + 1]` and `lower[q] = A[q + 1][q]` (each at least
+/// `diag.len() - 1` long). On return `rhs` holds `x` and `diag` the pivots. O(n), without
+/// pivoting: for the diagonally dominant or symmetric positive definite systems of chains.
+/// Returns false, `rhs` half eliminated, if a pivot is zero, subnormal or NaN.
+///
+/// ```
+/// use verlet_core::math::solve_tridiagonal;
+/// // [2 -1 0; -1 2 -1; 0 -1 2] x = [1, 0, 1]: x = [1, 1, 1].
+/// let (mut diag, off, mut rhs) = ([2.0f32; 3], [-1.0f32; 2], [1.0f32, 0.0, 1.0]);
+/// assert!(solve_tridiagonal(&mut diag, &off, &off, &mut rhs));
+/// assert!(rhs.iter().all(|&x| (x - 1.0).abs() < 1e-6));
+/// ```
+pub fn solve_tridiagonal(diag: &mut [f32], lower: &[f32], upper: &[f32], rhs: &mut [f32]) -> bool {
+    let n = diag.len();
+    let rhs = &mut rhs[..n];
+    for q in 0..n {
+        if q > 0 {
+            let factor = lower[q - 1] / diag[q - 1];
+            diag[q] -= factor * upper[q - 1];
+            rhs[q] -= factor * rhs[q - 1];
+        }
+        if diag[q].is_nan() || diag[q].abs() <= f32::MIN_POSITIVE {
+            return false;
+        }
+    }
+    for q in (0..n).rev() {
+        let mut x = rhs[q];
+        if q + 1 < n {
+            x -= upper[q] * rhs[q + 1];
+        }
+        rhs[q] = x / diag[q];
+    }
+    true
+}
+
 /// `v` turned a quarter turn counter-clockwise: `(-v.y, v.x)`.
 #[inline]
 pub fn perp(v: Vec2) -> Vec2 {

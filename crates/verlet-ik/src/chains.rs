@@ -27,7 +27,7 @@ use verlet_core::{
 
 use crate::error::IkError;
 use crate::joint::Joint;
-use crate::pose::{LengthRow, Pose, parent_direction};
+use crate::pose::{LengthScratch, Pose, parent_direction};
 use crate::{ccd, fabrik};
 
 /// The largest iteration cap a chain accepts.
@@ -179,7 +179,7 @@ struct Scratch {
     pose: Vec<Vec2>,
     before: Vec<Vec2>,
     forward: Vec<Vec2>,
-    rows: Vec<LengthRow>,
+    lengths: LengthScratch,
 }
 
 /// The name the foundation gave the stage: the same type, whose chains default to CCD.
@@ -280,7 +280,7 @@ impl IkChains {
             s.pose.resize(count, Vec2::zeros());
             s.before.resize(count, Vec2::zeros());
             s.forward.resize(count, Vec2::zeros());
-            s.rows.resize(count, LengthRow::default());
+            s.lengths.resize(count);
         }
         Ok(self.len() - 1)
     }
@@ -573,7 +573,7 @@ impl Stage for IkChains {
                 error = now;
             }
             iterations[k] = done;
-            pose.restore_lengths(&mut scratch.rows);
+            pose.restore_lengths(&mut scratch.lengths);
             let limited = pose.limited();
             if spec.blend < 1.0 {
                 pose.blend_from(&scratch.before[..n], spec.blend);

@@ -7,7 +7,7 @@
 
 use verlet_core::{
     Vec2,
-    math::{cross, rotate, signed_angle, try_normalize},
+    math::{cross, rotate, signed_angle, solve_tridiagonal, try_normalize},
 };
 
 use crate::joint::Joint;
@@ -27,14 +27,25 @@ const LENGTH_TOLERANCE: f32 = 1e-6;
 /// even a chain stretched by a tenth is within the tolerance after three.
 const MAX_LENGTH_STEPS: usize = 4;
 
-/// One segment's row of the length solve: its unit direction, then the right-hand side
-/// (the length error, then the solved multiplier), its pivot and its coupling to the next.
-#[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct LengthRow {
-    dir: Vec2,
-    rhs: f32,
-    pivot: f32,
-    up: f32,
+/// Scratch of the length solve, one entry per segment: its unit direction, the diagonal,
+/// its coupling to the next segment, and the right-hand side (the length error, then the
+/// solved multiplier).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct LengthScratch {
+    dir: Vec<Vec2>,
+    diag: Vec<f32>,
+    coupling: Vec<f32>,
+    rhs: Vec<f32>,
+}
+
+impl LengthScratch {
+    /// Room for chains of up to `segments` segments.
+    pub fn resize(&mut self, segments: usize) {
+        self.dir.resize(segments, Vec2::zeros());
+        for v in [&mut self.diag, &mut self.coupling, &mut self.rhs] {
+            v.resize(segments, 0.0);
+        }
+    }
 }
 
 /// One chain, in its root's frame.
@@ -107,66 +118,52 @@ impl Pose<'_> {
 
     /// Brings every segment back to its length, the root held still and every other point
     /// given the same weight: the smallest such move, found by Newton steps on the chain's
-    /// length constraints (`rows` is scratch, one per segment). Each step solves the
-    /// tridiagonal system `J W J^T dl = -C` exactly (the Thomas algorithm, as the distance
-    /// constraints' direct solver does for a chain) and moves the points by `W J^T dl`; it
-    /// stops once every segment is within [`LENGTH_TOLERANCE`] of its length, which a pose
-    /// the solver only turned (CCD turns segments rigidly) already is.
-    pub fn restore_lengths(&mut self, rows: &mut [LengthRow]) {
+    /// length constraints. Each step solves the tridiagonal system `J W J^T dl = -C`
+    /// exactly ([`solve_tridiagonal`], as the distance constraints' direct solver does for
+    /// a chain) and moves the points by `W J^T dl`; it stops once every segment is within
+    /// [`LENGTH_TOLERANCE`] of its length, which a pose the solver only turned (CCD turns
+    /// segments rigidly) already is.
+    pub fn restore_lengths(&mut self, scratch: &mut LengthScratch) {
         let m = self.len() - 1;
-        let rows = &mut rows[..m];
+        let LengthScratch {
+            dir,
+            diag,
+            coupling,
+            rhs,
+        } = scratch;
+        let (dir, diag, coupling, rhs) = (
+            &mut dir[..m],
+            &mut diag[..m],
+            &mut coupling[..m],
+            &mut rhs[..m],
+        );
         // The inverse weight of point i: the root's 0, every other point's 1.
         let w = |i: usize| if i == 0 { 0.0 } else { 1.0 };
         for _ in 0..MAX_LENGTH_STEPS {
             let mut worst = 0.0f32;
-            for (j, row) in rows.iter_mut().enumerate() {
+            for j in 0..m {
                 let d = self.points[j + 1] - self.points[j];
                 let len = d.norm();
                 let rest = self.lengths[j];
                 if len <= f32::MIN_POSITIVE {
                     // No direction to correct along: this row solves to zero.
-                    *row = LengthRow::default();
+                    (dir[j], diag[j], rhs[j]) = (Vec2::zeros(), 1.0, 0.0);
                     continue;
                 }
                 worst = worst.max((len - rest).abs() / rest.max(f32::MIN_POSITIVE));
-                row.dir = d / len;
-                row.rhs = rest - len;
+                (dir[j], diag[j], rhs[j]) = (d / len, w(j) + w(j + 1), rest - len);
             }
             if worst <= LENGTH_TOLERANCE {
                 return;
             }
-            // Forward elimination: row j couples to row j + 1 through point j + 1.
-            let mut prev: Option<(f32, f32)> = None; // (coupling to this row, pivot) of row j - 1
+            // Segments j and j + 1 couple through point j + 1; the system is symmetric.
+            for j in 0..m.saturating_sub(1) {
+                coupling[j] = -w(j + 1) * dir[j].dot(&dir[j + 1]);
+            }
+            // Every pivot is at least 1: the diagonal is 1 or 2 and |coupling| <= 1.
+            solve_tridiagonal(diag, coupling, coupling, rhs);
             for j in 0..m {
-                let moving = rows[j].dir != Vec2::zeros();
-                let mut diag = if moving { w(j) + w(j + 1) } else { 1.0 };
-                let mut rhs = rows[j].rhs;
-                if let Some((up, pivot)) = prev {
-                    let ratio = up / pivot;
-                    diag -= ratio * up;
-                    rhs -= ratio * rows[j - 1].rhs;
-                }
-                let up = if j + 1 < m {
-                    -w(j + 1) * rows[j].dir.dot(&rows[j + 1].dir)
-                } else {
-                    0.0
-                };
-                rows[j].pivot = diag;
-                rows[j].up = up;
-                rows[j].rhs = rhs;
-                prev = Some((up, diag));
-            }
-            // Back substitution, then the move of every point.
-            for j in (0..m).rev() {
-                let next = if j + 1 < m {
-                    rows[j].up * rows[j + 1].rhs
-                } else {
-                    0.0
-                };
-                rows[j].rhs = (rows[j].rhs - next) / rows[j].pivot;
-            }
-            for (j, row) in rows.iter().enumerate() {
-                let push = row.dir * row.rhs;
+                let push = dir[j] * rhs[j];
                 self.points[j] -= push * w(j);
                 self.points[j + 1] += push * w(j + 1);
             }
@@ -250,7 +247,8 @@ mod tests {
 
     fn restored(mut points: Vec<Vec2>, lengths: &[f32]) -> Vec<Vec2> {
         let joints = vec![Joint::default(); lengths.len()];
-        let mut rows = vec![LengthRow::default(); lengths.len()];
+        let mut scratch = LengthScratch::default();
+        scratch.resize(lengths.len());
         let mut pose = Pose {
             points: &mut points,
             joints: &joints,
@@ -258,7 +256,7 @@ mod tests {
             frame: Vec2::x(),
             target: Vec2::zeros(),
         };
-        pose.restore_lengths(&mut rows);
+        pose.restore_lengths(&mut scratch);
         points
     }
 
