@@ -59,6 +59,10 @@ pub(crate) struct Segment {
     /// A run whose constraints share rest length, compliance and stiffness: the kernel
     /// reads them once instead of streaming three arrays.
     pub uniform: bool,
+    /// A run whose compliances are all zero: no compliance to read, and no multipliers to
+    /// keep unless forces are wanted, whatever its rest lengths (a mesh measured from its
+    /// positions has rest lengths that differ in the last bit).
+    pub rigid: bool,
 }
 
 /// A per-constraint parameter of the layout.
@@ -208,11 +212,13 @@ impl ColourLayout {
     fn push(&mut self, s: usize, t: usize, run: bool) {
         let same = |v: &[f32]| v[s..t].iter().all(|x| x.to_bits() == v[s].to_bits());
         let uniform = run && same(&self.rest) && same(&self.compliance) && same(&self.stiffness);
+        let rigid = run && self.compliance[s..t].iter().all(|&c| c == 0.0);
         self.segments.push(Segment {
             start: s as u32,
             len: (t - s) as u32,
             run,
             uniform,
+            rigid,
         });
     }
 
@@ -232,6 +238,9 @@ impl ColourLayout {
         if old.to_bits() != value.to_bits() {
             self.segments[g].uniform = false;
         }
+        if param == Param::Compliance && value != 0.0 {
+            self.segments[g].rigid = false;
+        }
     }
 
     /// How many slots lie in runs: the share of the set the vector path covers.
@@ -243,7 +252,6 @@ impl ColourLayout {
             .sum()
     }
 
-    /// SHAKE: the start-of-substep unit gradient of every slot.
     /// Once per substep: every slot's start offset `start(b) - start(a)` (the starts stay put
     /// for the whole substep, so the iterations read one pair of floats instead of four),
     /// the multipliers back to zero, and for SHAKE the start-of-substep unit gradient.
@@ -252,7 +260,8 @@ impl ColourLayout {
             let p = points.parts();
             let starts = [p.start_x, p.start_y];
             let out = [&mut self.s0x[..], &mut self.s0y[..], &mut self.lambda[..]];
-            start_offsets(&self.a, &self.b, starts, out, threads);
+            let ends = [&self.a[..], &self.b[..]];
+            start_offsets(&self.segments, ends, starts, out, 0, threads);
         }
         if shake {
             self.start_gradients(points);
@@ -330,35 +339,59 @@ impl ColourLayout {
     }
 }
 
-/// Fills `s0x`, `s0y` with the start offsets of the slots `a[k]`-`b[k]` and zeroes the
-/// multipliers, in halves across `threads` threads for a large set.
+/// Fills `s0x`, `s0y` with the start offsets of the slots of `segments` (whose first slot
+/// is `base`) and zeroes their multipliers; in halves across `threads` threads for a large
+/// set. A run's offsets are a difference of two contiguous stretches of starts, which the
+/// compiler vectorises; only gathered slots go through their indices.
 fn start_offsets(
-    a: &[u32],
-    b: &[u32],
+    segments: &[Segment],
+    [a, b]: [&[u32]; 2],
     [sx, sy]: [&[f32]; 2],
     [s0x, s0y, lambda]: [&mut [f32]; 3],
+    base: usize,
     threads: u32,
 ) {
     #[cfg(feature = "parallel")]
-    if threads > 1 && a.len() >= 2 * PARALLEL_MIN {
-        let mid = a.len() / 2;
-        let (a0, a1) = a.split_at(mid);
-        let (b0, b1) = b.split_at(mid);
+    if threads > 1 && s0x.len() >= 2 * PARALLEL_MIN && segments.len() >= 2 {
+        let (left, right) = segments.split_at(segments.len() / 2);
+        let mid = right[0].start as usize - base;
         let (x0, x1) = s0x.split_at_mut(mid);
         let (y0, y1) = s0y.split_at_mut(mid);
         let (l0, l1) = lambda.split_at_mut(mid);
         let half = threads / 2;
         rayon::join(
-            || start_offsets(a0, b0, [sx, sy], [x0, y0, l0], half),
-            || start_offsets(a1, b1, [sx, sy], [x1, y1, l1], threads - half),
+            || start_offsets(left, [a, b], [sx, sy], [x0, y0, l0], base, half),
+            || {
+                start_offsets(
+                    right,
+                    [a, b],
+                    [sx, sy],
+                    [x1, y1, l1],
+                    base + mid,
+                    threads - half,
+                )
+            },
         );
         return;
     }
     let _ = threads;
-    for (k, (&i, &j)) in a.iter().zip(b).enumerate() {
-        let (i, j) = (i as usize, j as usize);
-        s0x[k] = sx[j] - sx[i];
-        s0y[k] = sy[j] - sy[i];
+    for seg in segments {
+        let (t, n) = (seg.start as usize, seg.len as usize);
+        let (ox, oy) = (&mut s0x[t - base..][..n], &mut s0y[t - base..][..n]);
+        if seg.run {
+            let (i, j) = (a[t] as usize, b[t] as usize);
+            let (xa, xb, ya, yb) = (&sx[i..i + n], &sx[j..j + n], &sy[i..i + n], &sy[j..j + n]);
+            for k in 0..n {
+                ox[k] = xb[k] - xa[k];
+                oy[k] = yb[k] - ya[k];
+            }
+        } else {
+            for (k, (&i, &j)) in a[t..t + n].iter().zip(&b[t..t + n]).enumerate() {
+                let (i, j) = (i as usize, j as usize);
+                ox[k] = sx[j] - sx[i];
+                oy[k] = sy[j] - sy[i];
+            }
+        }
     }
     lambda.fill(0.0);
 }
@@ -470,9 +503,9 @@ impl Kernel {
         // SAFETY: the caller's contract is passed on.
         unsafe {
             match self.mode {
-                PBD => portable::<PBD>(p, raw, segments, lo, hi),
-                XPBD => portable::<XPBD>(p, raw, segments, lo, hi),
-                _ => portable::<SHAKE>(p, raw, segments, lo, hi),
+                PBD => portable::<PBD, false>(p, raw, segments, lo, hi),
+                XPBD => portable::<XPBD, false>(p, raw, segments, lo, hi),
+                _ => portable::<SHAKE, false>(p, raw, segments, lo, hi),
             }
         }
     }
@@ -484,13 +517,16 @@ impl Kernel {
 #[target_feature(enable = "avx2,fma")]
 unsafe fn avx2<const MODE: u8>(p: &Params<'_>, raw: &Raw, segments: &[Segment], lo: u32, hi: u32) {
     // SAFETY: passed on from the caller.
-    unsafe { portable::<MODE>(p, raw, segments, lo, hi) }
+    unsafe { portable::<MODE, true>(p, raw, segments, lo, hi) }
 }
 
+/// The sweep over `segments`; with `SIMD` (from [`avx2`] only) runs go through the
+/// intrinsics of [`simd`].
+///
 /// # Safety
-/// As [`Kernel::segments`].
+/// As [`Kernel::segments`], and with `SIMD` on a CPU with AVX2 and FMA.
 #[inline(always)]
-unsafe fn portable<const MODE: u8>(
+unsafe fn portable<const MODE: u8, const SIMD: bool>(
     p: &Params<'_>,
     raw: &Raw,
     segments: &[Segment],
@@ -508,14 +544,15 @@ unsafe fn portable<const MODE: u8>(
         let (s, n) = (start as usize, (end - start) as usize);
         // SAFETY: passed on from the caller; a clipped run is still a run.
         unsafe {
-            let rigid = seg.uniform && p.compliance[s] == 0.0;
-            match (seg.run, seg.uniform, rigid, p.forces) {
+            match (seg.run, seg.uniform, seg.rigid, p.forces) {
                 (false, ..) => gather::<MODE>(p, raw, s, n),
-                (true, false, ..) => run::<MODE, false, true, false>(p, raw, s, n),
-                (true, true, false, _) => run::<MODE, true, true, false>(p, raw, s, n),
-                (true, true, true, true) => run::<MODE, true, true, true>(p, raw, s, n),
+                (true, false, false, _) => run::<MODE, false, true, false, SIMD>(p, raw, s, n),
+                (true, false, true, true) => run::<MODE, false, true, true, SIMD>(p, raw, s, n),
                 // Rigid links nobody reads forces from: no multipliers to keep.
-                (true, true, true, false) => run::<MODE, true, false, true>(p, raw, s, n),
+                (true, false, true, false) => run::<MODE, false, false, true, SIMD>(p, raw, s, n),
+                (true, true, false, _) => run::<MODE, true, true, false, SIMD>(p, raw, s, n),
+                (true, true, true, true) => run::<MODE, true, true, true, SIMD>(p, raw, s, n),
+                (true, true, true, false) => run::<MODE, true, false, true, SIMD>(p, raw, s, n),
             }
         }
     }
@@ -523,15 +560,55 @@ unsafe fn portable<const MODE: u8>(
 
 /// # Safety
 /// As [`Kernel::segments`], and slots `s..s + n` form a run (with `UNIFORM`, one whose
-/// constraints share their parameters).
+/// constraints share their parameters); with `SIMD`, on a CPU with AVX2 and FMA.
 #[inline(always)]
-unsafe fn run<const MODE: u8, const UNIFORM: bool, const KEEP: bool, const RIGID: bool>(
+unsafe fn run<
+    const MODE: u8,
+    const UNIFORM: bool,
+    const KEEP: bool,
+    const RIGID: bool,
+    const SIMD: bool,
+>(
     p: &Params<'_>,
     raw: &Raw,
     s: usize,
     n: usize,
 ) {
     let (a0, b0) = (p.a[s] as usize, p.b[s] as usize);
+    #[cfg(target_arch = "x86_64")]
+    if SIMD && MODE != SHAKE && n >= 4 {
+        let lanes = simd::Lanes {
+            s0: [p.s0x[s..s + n].as_ptr(), p.s0y[s..s + n].as_ptr()],
+            // SAFETY: the run's points `a0..a0 + n` and `b0..b0 + n` are inside the arrays.
+            w: unsafe { [raw.w.add(a0), raw.w.add(b0)] },
+            dx: unsafe { [raw.dx.add(a0), raw.dx.add(b0)] },
+            dy: unsafe { [raw.dy.add(a0), raw.dy.add(b0)] },
+            rest: p.rest[s..s + n].as_ptr(),
+            compliance: p.compliance[s..s + n].as_ptr(),
+            stiffness: p.stiffness[s..s + n].as_ptr(),
+            lambda: unsafe { raw.lambda.add(s) },
+            first: [p.rest[s], p.compliance[s], p.stiffness[s]],
+            inv_dt2: p.inv_dt2,
+        };
+        let mut j = 0;
+        // SAFETY: AVX2 and FMA are present (`SIMD`), every block lies inside the run, and
+        // the run's points and slots are this thread's (the caller's contract).
+        unsafe {
+            while j + 8 <= n {
+                simd::w8::project::<MODE, UNIFORM, KEEP, RIGID>(&lanes, j);
+                j += 8;
+            }
+            if j + 4 <= n {
+                simd::w4::project::<MODE, UNIFORM, KEEP, RIGID>(&lanes, j);
+                j += 4;
+            }
+            while j < n {
+                simd::w1::project::<MODE, UNIFORM, KEEP, RIGID>(&lanes, j);
+                j += 1;
+            }
+        }
+        return;
+    }
     fn per<const UNIFORM: bool>(v: &[f32], s: usize, n: usize) -> &[f32] {
         if UNIFORM { &v[..0] } else { &v[s..s + n] }
     }
@@ -621,6 +698,197 @@ fn run_slices<const MODE: u8, const UNIFORM: bool, const KEEP: bool, const RIGID
         dya[k] = (-wa[k]).mul_add(cy, dya[k]);
         dxb[k] = wb[k].mul_add(cx, dxb[k]);
         dyb[k] = wb[k].mul_add(cy, dyb[k]);
+    }
+}
+
+/// The run kernels in AVX2 and FMA intrinsics, written once over the lane type: `w8` is
+/// 8 wide (`__m256`), `w4` 4 wide (`__m128`, for the tail of a run). Lane by lane they do
+/// exactly the arithmetic of [`project`] and [`run_slices`], so they give the portable
+/// loop's bits; `the_vector_and_the_portable_kernels_give_the_same_bits` checks it. Left to
+/// the compiler, the same loop ran 8 wide and left up to 7 links of each run to a scalar
+/// tail; written out, the 128 x 128 cloth of `cargo bench --bench distance` sweeps faster
+/// (see docs/PERFORMANCE.md). SHAKE keeps the compiler's loop.
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    /// Pointers to the first slot of a run and to its ends' first points.
+    pub(super) struct Lanes {
+        pub s0: [*const f32; 2],
+        pub w: [*const f32; 2],
+        pub dx: [*mut f32; 2],
+        pub dy: [*mut f32; 2],
+        pub rest: *const f32,
+        pub compliance: *const f32,
+        pub stiffness: *const f32,
+        pub lambda: *mut f32,
+        /// The first slot's rest length, compliance and stiffness (all of a uniform run's).
+        pub first: [f32; 3],
+        pub inv_dt2: f32,
+    }
+
+    macro_rules! project {
+        () => {
+            /// Projects slots `k..k + lanes` of the run, as `run_slices` would.
+            ///
+            /// # Safety
+            /// AVX2 and FMA are present; slots `k..k + lanes` lie inside the run, whose
+            /// points and slots no other thread touches meanwhile.
+            #[target_feature(enable = "avx2,fma")]
+            pub(in super::super) unsafe fn project<
+                const MODE: u8,
+                const UNIFORM: bool,
+                const KEEP: bool,
+                const RIGID: bool,
+            >(
+                r: &super::Lanes,
+                k: usize,
+            ) {
+                use crate::distance::MIN_LENGTH;
+                use crate::kernel::PBD;
+                // SAFETY: the caller's contract: every pointer offset stays in the run.
+                unsafe {
+                    let (dxa, dxb) = (r.dx[0].add(k), r.dx[1].add(k));
+                    let (dya, dyb) = (r.dy[0].add(k), r.dy[1].add(k));
+                    let (wa, wb) = (load(r.w[0].add(k)), load(r.w[1].add(k)));
+                    let (xa, xb, ya, yb) = (load(dxa), load(dxb), load(dya), load(dyb));
+                    let ex = add(load(r.s0[0].add(k)), sub(xb, xa));
+                    let ey = add(load(r.s0[1].add(k)), sub(yb, ya));
+                    let len = sqrt(fmadd(ex, ex, mul(ey, ey)));
+                    let wsum = add(wa, wb);
+                    let param = |i: usize, v: *const f32| {
+                        if UNIFORM {
+                            set1(r.first[i])
+                        } else {
+                            load(v.add(k))
+                        }
+                    };
+                    let rest = param(0, r.rest);
+                    let lambda = if KEEP { load(r.lambda.add(k)) } else { zero() };
+                    let (mut num, den) = if MODE != PBD && !RIGID {
+                        let alpha = mul(param(1, r.compliance), set1(r.inv_dt2));
+                        let num = sub(sub(rest, mul(alpha, lambda)), len);
+                        (num, mul(add(wsum, alpha), len))
+                    } else {
+                        (sub(rest, len), mul(wsum, len))
+                    };
+                    if MODE == PBD {
+                        num = mul(num, param(2, r.stiffness));
+                    }
+                    let usable = and(gt(len, set1(MIN_LENGTH)), gt(wsum, zero()));
+                    let s = and(div(num, den), usable);
+                    if KEEP {
+                        store(r.lambda.add(k), add(lambda, mul(s, len)));
+                    }
+                    let (cx, cy) = (mul(ex, s), mul(ey, s));
+                    store(dxa, fnmadd(wa, cx, xa));
+                    store(dya, fnmadd(wa, cy, ya));
+                    store(dxb, fmadd(wb, cx, xb));
+                    store(dyb, fmadd(wb, cy, yb));
+                }
+            }
+        };
+    }
+
+    pub(super) mod w8 {
+        use std::arch::x86_64::{
+            __m256 as V, _CMP_GT_OQ, _mm256_add_ps as add, _mm256_and_ps as and, _mm256_cmp_ps,
+            _mm256_div_ps as div, _mm256_fmadd_ps as fmadd, _mm256_fnmadd_ps as fnmadd,
+            _mm256_loadu_ps as load, _mm256_mul_ps as mul, _mm256_set1_ps as set1,
+            _mm256_setzero_ps as zero, _mm256_sqrt_ps as sqrt, _mm256_storeu_ps as store,
+            _mm256_sub_ps as sub,
+        };
+
+        /// `a > b` lane by lane (false for NaN), all ones where true.
+        #[inline]
+        #[target_feature(enable = "avx2,fma")]
+        fn gt(a: V, b: V) -> V {
+            _mm256_cmp_ps::<_CMP_GT_OQ>(a, b)
+        }
+
+        project!();
+    }
+
+    pub(super) mod w4 {
+        use std::arch::x86_64::{
+            __m128 as V, _mm_add_ps as add, _mm_and_ps as and, _mm_cmpgt_ps, _mm_div_ps as div,
+            _mm_fmadd_ps as fmadd, _mm_fnmadd_ps as fnmadd, _mm_loadu_ps as load,
+            _mm_mul_ps as mul, _mm_set1_ps as set1, _mm_setzero_ps as zero, _mm_sqrt_ps as sqrt,
+            _mm_storeu_ps as store, _mm_sub_ps as sub,
+        };
+
+        /// `a > b` lane by lane (false for NaN), all ones where true.
+        #[inline]
+        #[target_feature(enable = "avx2,fma")]
+        fn gt(a: V, b: V) -> V {
+            _mm_cmpgt_ps(a, b)
+        }
+
+        project!();
+    }
+
+    /// One lane: the tail of a run, in plain `f32` with the same operations.
+    pub(super) mod w1 {
+        type V = f32;
+
+        #[inline(always)]
+        unsafe fn load(p: *const f32) -> V {
+            // SAFETY: passed on from `project`'s caller.
+            unsafe { *p }
+        }
+        #[inline(always)]
+        unsafe fn store(p: *mut f32, v: V) {
+            // SAFETY: passed on from `project`'s caller.
+            unsafe { *p = v }
+        }
+        #[inline(always)]
+        fn set1(v: f32) -> V {
+            v
+        }
+        #[inline(always)]
+        fn zero() -> V {
+            0.0
+        }
+        #[inline(always)]
+        fn add(a: V, b: V) -> V {
+            a + b
+        }
+        #[inline(always)]
+        fn sub(a: V, b: V) -> V {
+            a - b
+        }
+        #[inline(always)]
+        fn mul(a: V, b: V) -> V {
+            a * b
+        }
+        #[inline(always)]
+        fn div(a: V, b: V) -> V {
+            a / b
+        }
+        #[inline(always)]
+        fn sqrt(a: V) -> V {
+            a.sqrt()
+        }
+        /// `a b + c`, one rounding.
+        #[inline(always)]
+        fn fmadd(a: V, b: V, c: V) -> V {
+            a.mul_add(b, c)
+        }
+        /// `c - a b`, one rounding.
+        #[inline(always)]
+        fn fnmadd(a: V, b: V, c: V) -> V {
+            (-a).mul_add(b, c)
+        }
+        /// The bits of `a` where `mask` is all ones, zero where it is zero.
+        #[inline(always)]
+        fn and(mask: V, a: V) -> V {
+            f32::from_bits(mask.to_bits() & a.to_bits())
+        }
+        /// All ones where `a > b` (false for NaN), zero elsewhere.
+        #[inline(always)]
+        fn gt(a: V, b: V) -> V {
+            f32::from_bits(if a > b { u32::MAX } else { 0 })
+        }
+
+        project!();
     }
 }
 
@@ -744,9 +1012,10 @@ mod tests {
     #[test]
     fn the_vector_and_the_portable_kernels_give_the_same_bits() {
         use verlet_core::{Point, PointStorage, Points, Vec2, integrate};
-        // A 12 x 9 grid in the cloth layout (runs), plus diagonals (gathered), some
-        // compliant, the top row pinned, sagged by a prediction.
-        let (w, h) = (12u32, 9u32);
+        // A 24 x 9 grid in the cloth layout (runs of 12, 11 and 24: blocks of 8 and 4 and
+        // single tails), plus diagonals (gathered), some compliant, the top row pinned,
+        // sagged by a prediction.
+        let (w, h) = (24u32, 9u32);
         let at = |r, c| cloth_index(w, r, c);
         let mut grid = vec![Point::new(Vec2::zeros()); (w * h) as usize];
         for r in 0..h {
@@ -780,11 +1049,35 @@ mod tests {
         let rest: Vec<f32> = (0..n)
             .map(|k| {
                 let s = points.slices();
-                (s.position(b[k] as usize) - s.position(a[k] as usize)).norm()
+                let d = (s.position(b[k] as usize) - s.position(a[k] as usize)).norm();
+                // The grid's spacing exactly (uniform runs); the diagonals as measured.
+                if (d - 0.1).abs() < 1e-5 { 0.1 } else { d }
             })
             .collect();
-        let ones = vec![1.0; n];
-        let layout = ColourLayout::build(&a, &b, &rest, &compliance, &ones);
+        let stiffness = vec![0.75; n];
+        let mut layout = ColourLayout::build(&a, &b, &rest, &compliance, &stiffness);
+        // One run with per-slot parameters.
+        let long = layout
+            .segments
+            .iter()
+            .find(|g| g.run && g.len > 12)
+            .unwrap();
+        let slot = (long.start + 5) as usize;
+        layout.set_param(slot, Param::Rest, rest[0] * 1.01);
+        layout.set_param(slot, Param::Stiffness, 0.5);
+        // And a compliant one.
+        let soft = layout.segments.iter().find(|g| g.run && !g.rigid).unwrap();
+        let slot = (soft.start + 2) as usize;
+        layout.set_param(slot, Param::Rest, rest[0] * 0.99);
+        let kinds: Vec<_> = layout
+            .segments
+            .iter()
+            .filter(|g| g.run)
+            .map(|g| (g.uniform, g.rigid))
+            .collect();
+        for kind in [(false, false), (false, true), (true, false), (true, true)] {
+            assert!(kinds.contains(&kind), "a run of every kind: {kind:?}");
+        }
         assert!(
             layout.run_slots() > 0 && layout.run_slots() < n,
             "runs and gathers"
@@ -796,12 +1089,12 @@ mod tests {
             Vec2::new(0.3, -9.81),
             Default::default(),
         );
-        let run = |kernel: Kernel| {
+        let run = |kernel: Kernel, forces: bool| {
             let (mut p, mut l) = (points.clone(), layout.clone());
             let mut view = PointsMut::from_slices(p.slices_mut());
             l.begin_substep(&mut view, kernel.mode == SHAKE, 1);
             for _ in 0..3 {
-                l.sweep_with(kernel, &mut view, 3600.0, 1, true);
+                l.sweep_with(kernel, &mut view, 3600.0, 1, forces);
             }
             let s = p.slices();
             let mut bits: Vec<u32> = s.vx.iter().chain(s.vy).map(|v| v.to_bits()).collect();
@@ -815,7 +1108,10 @@ mod tests {
                 avx2: false,
                 ..picked
             };
-            assert_eq!(run(picked), run(portable), "{projection:?}");
+            for forces in [true, false] {
+                let (fast, slow) = (run(picked, forces), run(portable, forces));
+                assert_eq!(fast, slow, "{projection:?}, forces {forces}");
+            }
         }
     }
 
