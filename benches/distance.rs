@@ -127,7 +127,9 @@ fn benches(c: &mut Criterion) {
         let two = pool(2);
         let mut s2 = Sweeper::new(n, Solver::Coloured, 2);
         g.bench_function("verlet coloured, 2 threads", |b| {
-            b.iter(|| two.install(|| s2.sweep()))
+            // Inside the pool for the whole measurement, as a world steps inside its pool:
+            // a hop into the pool per sweep would be timed too.
+            two.install(|| b.iter(|| s2.sweep()))
         });
         let mut gs = Sweeper::new(n, Solver::GaussSeidel, 1);
         g.bench_function("verlet insertion order", |b| b.iter(|| gs.sweep()));
@@ -145,6 +147,10 @@ fn benches(c: &mut Criterion) {
 
 fn summary() {
     println!("\nsummary (medians of 15 batches; ns per projection):");
+    assert!(
+        yardstick::Yardstick::vector_matches_portable(33),
+        "the yardstick's vector sweep must give the portable sweep's bits"
+    );
     for n in [128usize, 512] {
         let m = (2 * n * (n - 1)) as f64;
         let inner = if n > 256 { 4 } else { 50 };
@@ -157,15 +163,14 @@ fn summary() {
         let e1 = per(median(15, inner, || s.sweep()));
         let two = pool(2);
         let mut s2 = Sweeper::new(n, Solver::Coloured, 2);
-        let e2 = per(median(15, inner, || two.install(|| s2.sweep())));
+        let e2 = per(two.install(|| median(15, inner, || s2.sweep())));
         let mut gs = Sweeper::new(n, Solver::GaussSeidel, 1);
         let eg = per(median(15, inner, || gs.sweep()));
         let yl = per(median(15, inner, || y.sweep_lean()));
         let mut lean = Sweeper::with_forces(n, Solver::Coloured, 1, false);
         let el = per(median(15, inner, || lean.sweep()));
-        let two_lean = pool(2);
         let mut lean2 = Sweeper::with_forces(n, Solver::Coloured, 2, false);
-        let el2 = per(median(15, inner, || two_lean.install(|| lean2.sweep())));
+        let el2 = per(two.install(|| median(15, inner, || lean2.sweep())));
         println!(
             "cloth {n}x{n} ({m} links): yardstick vectorised {yv:.3}, yardstick SSE2 {ys:.3}, verlet coloured {e1:.3} (1 thread) {e2:.3} (2 threads), insertion order {eg:.3}"
         );

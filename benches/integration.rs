@@ -68,7 +68,7 @@ fn benches(c: &mut Criterion) {
             b.iter(|| substep(&mut p, black_box(h)))
         });
         g.bench_function("one substep, 2 threads", |b| {
-            b.iter(|| two.install(|| substep_parallel(&mut p, black_box(h), 2)))
+            two.install(|| b.iter(|| substep_parallel(&mut p, black_box(h), 2)))
         });
         // A world step is 8 substeps; a world with only points should cost 8 of the above.
         g.throughput(Throughput::Elements(8 * n as u64));
@@ -98,7 +98,7 @@ fn summary() {
             .build()
             .unwrap();
         let mut q = points(n);
-        let par = median(21, inner, || two.install(|| substep_parallel(&mut q, h, 2))) * 8;
+        let par = two.install(|| median(21, inner, || substep_parallel(&mut q, h, 2))) * 8;
         let ns = |d: Duration| d.as_secs_f64() * 1e9 / (8 * n) as f64;
         println!(
             "{n:>9} points: bare integration {:.3} ns per point-substep, world of points only {:.3} ({:+.1} %), 2 threads {:.3} ({:.2}x)",
