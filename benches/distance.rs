@@ -72,11 +72,8 @@ struct Sweeper {
 }
 
 impl Sweeper {
-    fn new(n: usize, solver: Solver, threads: u32) -> Self {
-        Self::with_forces(n, solver, threads, true)
-    }
-
-    fn with_forces(n: usize, solver: Solver, threads: u32, forces: bool) -> Self {
+    /// `forces`: whether the set reports forces (off by default).
+    fn new(n: usize, solver: Solver, threads: u32, forces: bool) -> Self {
         let (mut points, mut set) = cloth_stage(n, solver);
         set.set_forces(forces);
         let mut ctx = StepContext::new(1.0 / 60.0, 1, 1, vec2(0.0, -9.81));
@@ -118,20 +115,20 @@ fn benches(c: &mut Criterion) {
         g.bench_function("yardstick, vectorised", |b| b.iter(|| y.sweep_vector()));
         g.bench_function("yardstick, SSE2", |b| b.iter(|| y.sweep_scalar()));
         g.bench_function("lean yardstick, vectorised", |b| b.iter(|| y.sweep_lean()));
-        let mut lean = Sweeper::with_forces(n, Solver::Coloured, 1, false);
-        g.bench_function("verlet coloured, forces off, 1 thread", |b| {
-            b.iter(|| lean.sweep())
-        });
-        let mut s = Sweeper::new(n, Solver::Coloured, 1);
+        let mut s = Sweeper::new(n, Solver::Coloured, 1, false);
         g.bench_function("verlet coloured, 1 thread", |b| b.iter(|| s.sweep()));
         let two = pool(2);
-        let mut s2 = Sweeper::new(n, Solver::Coloured, 2);
+        let mut s2 = Sweeper::new(n, Solver::Coloured, 2, false);
         g.bench_function("verlet coloured, 2 threads", |b| {
             // Inside the pool for the whole measurement, as a world steps inside its pool:
             // a hop into the pool per sweep would be timed too.
             two.install(|| b.iter(|| s2.sweep()))
         });
-        let mut gs = Sweeper::new(n, Solver::GaussSeidel, 1);
+        let mut f = Sweeper::new(n, Solver::Coloured, 1, true);
+        g.bench_function("verlet coloured, forces on, 1 thread", |b| {
+            b.iter(|| f.sweep())
+        });
+        let mut gs = Sweeper::new(n, Solver::GaussSeidel, 1, false);
         g.bench_function("verlet insertion order", |b| b.iter(|| gs.sweep()));
         if n <= 128 {
             // The seed runs whole 7-iteration steps; one step is 7 sweeps.
@@ -159,42 +156,42 @@ fn summary() {
         y.sag(1e-4);
         let yv = per(median(15, inner, || y.sweep_vector()));
         let ys = per(median(15, inner, || y.sweep_scalar()));
-        let mut s = Sweeper::new(n, Solver::Coloured, 1);
-        let e1 = per(median(15, inner, || s.sweep()));
-        let two = pool(2);
-        let mut s2 = Sweeper::new(n, Solver::Coloured, 2);
-        let e2 = per(two.install(|| median(15, inner, || s2.sweep())));
-        let mut gs = Sweeper::new(n, Solver::GaussSeidel, 1);
-        let eg = per(median(15, inner, || gs.sweep()));
         let yl = per(median(15, inner, || y.sweep_lean()));
-        let mut lean = Sweeper::with_forces(n, Solver::Coloured, 1, false);
-        let el = per(median(15, inner, || lean.sweep()));
-        let mut lean2 = Sweeper::with_forces(n, Solver::Coloured, 2, false);
-        let el2 = per(two.install(|| median(15, inner, || lean2.sweep())));
+        let two = pool(2);
+        let mut s = Sweeper::new(n, Solver::Coloured, 1, false);
+        let e1 = per(median(15, inner, || s.sweep()));
+        let mut s2 = Sweeper::new(n, Solver::Coloured, 2, false);
+        let e2 = per(two.install(|| median(15, inner, || s2.sweep())));
+        let mut f = Sweeper::new(n, Solver::Coloured, 1, true);
+        let f1 = per(median(15, inner, || f.sweep()));
+        let mut f2 = Sweeper::new(n, Solver::Coloured, 2, true);
+        let f2 = per(two.install(|| median(15, inner, || f2.sweep())));
+        let mut gs = Sweeper::new(n, Solver::GaussSeidel, 1, false);
+        let eg = per(median(15, inner, || gs.sweep()));
         println!(
-            "cloth {n}x{n} ({m} links): yardstick vectorised {yv:.3}, yardstick SSE2 {ys:.3}, verlet coloured {e1:.3} (1 thread) {e2:.3} (2 threads), insertion order {eg:.3}"
+            "cloth {n}x{n} ({m} links): verlet coloured {e1:.3} (1 thread) {e2:.3} (2 threads), insertion order {eg:.3}; lean yardstick {yl:.3}"
         );
         println!(
-            "  forces off: verlet coloured {el:.3} (1 thread) {el2:.3} (2 threads), lean yardstick {yl:.3}"
+            "  force output on: verlet coloured {f1:.3} (1 thread) {f2:.3} (2 threads); yardstick {yv:.3}, yardstick SSE2 {ys:.3}"
         );
         println!(
-            "  verlet coloured / yardstick: {:.2}x the time per projection (forces on, against the general yardstick); {:.2}x (forces off, against the lean one)",
-            e1 / yv,
-            el / yl
+            "  verlet coloured / yardstick: {:.2}x the time per projection (against the lean one); {:.2}x (force output on, against the general one)",
+            e1 / yl,
+            f1 / yv
         );
         println!(
-            "  2 threads over 1: {:.2}x the speed (forces on), {:.2}x (forces off)",
+            "  2 threads over 1: {:.2}x the speed ({:.2}x with force output on)",
             e1 / e2,
-            el / el2
+            f1 / f2
         );
         if n <= 128 {
             let mut w = seed_cloth(n);
             let seed =
                 median(15, 4, || w.step(1.0 / 60.0)).as_secs_f64() * 1e9 / w.projections() as f64;
             println!(
-                "  seed design: {seed:.3} ns per projection; verlet coloured on one thread does {:.1}x its projections per second ({:.1}x with forces off)",
+                "  seed design: {seed:.3} ns per projection; verlet coloured on one thread does {:.1}x its projections per second ({:.1}x with force output on)",
                 seed / e1,
-                seed / el
+                seed / f1
             );
         }
     }

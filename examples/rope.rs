@@ -11,7 +11,8 @@ use verlet::prelude::*;
 
 fn main() -> Result<(), WorldError> {
     let mut world = World::new(WorldConfig::default())?;
-    let links = world.add_stage(DistanceConstraints::new(Projection::Xpbd))?;
+    // Force output on: the top link's tension is printed below.
+    let links = world.add_stage(DistanceConstraints::new(Projection::Xpbd).with_forces(true))?;
     // A rope is one chain: the direct solver holds every link at its length each substep.
     world.edit_stage(links, |d, _| d.set_solver(LinkSolver::Direct))?;
     let spec = RopeSpec {

@@ -290,6 +290,11 @@ mod problems {
             ..RopeSpec::new(vec2(0.0, 0.0), vec2(0.0, -0.2), 20)
         };
         let chain = scene::rope(&mut w, l.links, &spec).expect("valid chain");
+        w.edit_stage(l.links, |d, _| {
+            d.set_forces(true);
+            Ok::<_, WorldError>(())
+        })
+        .expect("links");
         let frames = (seconds * s.frame_rate) as usize;
         let tail = ((0.5 * s.frame_rate) as usize).clamp(1, frames);
         let (mut worst, mut frame, mut force_sum) = (0.0f64, 0usize, 0.0f64);

@@ -80,7 +80,7 @@ fn a_hanging_mass_reads_its_weight_as_tension() {
         .add_point(Point::new(vec2(0.0, -1.0)).with_mass(3.0))
         .unwrap();
     let links = w
-        .add_stage(DistanceConstraints::new(Projection::Xpbd))
+        .add_stage(DistanceConstraints::new(Projection::Xpbd).with_forces(true))
         .unwrap();
     let k = w
         .edit_stage(links, |d, p| d.add(p, top, bob, Link::rigid()))

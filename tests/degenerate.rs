@@ -71,7 +71,7 @@ fn a_link_between_two_pinned_points_does_nothing() {
     let a = w.add_point(Point::new(vec2(0.0, 0.0)).pinned()).unwrap();
     let b = w.add_point(Point::new(vec2(3.0, 0.0)).pinned()).unwrap();
     let links = w
-        .add_stage(DistanceConstraints::new(Projection::Xpbd))
+        .add_stage(DistanceConstraints::new(Projection::Xpbd).with_forces(true))
         .unwrap();
     w.edit_stage(links, |d, p| d.add(p, a, b, Link::rigid().with_rest(1.0)))
         .unwrap();

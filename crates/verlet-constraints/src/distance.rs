@@ -168,13 +168,19 @@ pub struct DistanceConstraints {
 }
 
 impl DistanceConstraints {
-    /// An empty set using `projection`.
+    /// An empty set using `projection`, without force output (see
+    /// [`with_forces`](Self::with_forces)).
     pub fn new(projection: Projection) -> Self {
         DistanceConstraints {
             projection,
-            forces: true,
             ..Default::default()
         }
+    }
+
+    /// The set with force output on or off ([`set_forces`](Self::set_forces)).
+    pub fn with_forces(mut self, on: bool) -> Self {
+        self.forces = on;
+        self
     }
 
     /// The number of constraints.
@@ -354,7 +360,8 @@ impl DistanceConstraints {
 
     /// The tension constraint `k` applied over the last substep, in N: positive when the
     /// link pulls its points together, negative when it pushes them apart. Read from the
-    /// accumulated multiplier, `-lambda / h^2`.
+    /// accumulated multiplier, `-lambda / h^2`. `None` for a constraint that does not exist,
+    /// or when force output is off ([`set_forces`](Self::set_forces)).
     pub fn force(&self, k: usize) -> Option<f32> {
         self.check(k).ok()?;
         if !self.forces {
@@ -368,15 +375,15 @@ impl DistanceConstraints {
         Some(-lambda * self.inv_dt2)
     }
 
-    /// Whether the set reports forces ([`force`](Self::force)); on by default.
+    /// Whether the set reports forces ([`force`](Self::force)); off by default.
     pub fn forces(&self) -> bool {
         self.forces
     }
 
-    /// Turns force output on or off. Off, [`force`](Self::force) returns `None`, and the
-    /// coloured solver keeps no multipliers for rigid links (XPBD needs them only for
-    /// compliant ones): on a cloth that is a quarter of the memory it streams per
-    /// projection.
+    /// Turns force output on or off (off by default: a scene pays only for what it reads).
+    /// Off, [`force`](Self::force) returns `None`, and the coloured solver keeps no
+    /// multipliers for rigid links (XPBD needs them only for compliant ones): on a cloth
+    /// that is a quarter of the memory it streams per projection.
     pub fn set_forces(&mut self, on: bool) {
         self.forces = on;
     }
