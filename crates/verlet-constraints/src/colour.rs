@@ -45,6 +45,29 @@ use crate::kernel::{PBD, SHAKE, XPBD, project};
 /// Runs shorter than this are gathered instead: the slice set-up is not worth it.
 const MIN_RUN: usize = 4;
 
+/// The order of a sweep's projections (each gives the same bits).
+#[derive(Debug, Clone, Copy)]
+enum Order {
+    /// By frontier for a set beyond the cache, else colour by colour.
+    Auto,
+    /// Colour by colour (across threads where a colour is large).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Colours,
+    /// By frontier, this many points at a time.
+    #[cfg_attr(not(test), allow(dead_code))]
+    Frontier(u32),
+}
+
+/// A set of at least this many constraints is swept by [`frontier`]:
+/// about where a cloth's points and links outgrow an 8 MiB last-level cache. Below it the
+/// data stays cached anyway, and the frontier's restarts cost a little.
+const FRONTIER_MIN: usize = 1 << 20;
+
+/// Points the frontier of [`frontier`] advances by at a time: large enough that each
+/// colour's streams run long between restarts, small enough that the points and links
+/// between the first colour and the last stay in the last-level cache.
+const FRONTIER_STEP: u32 = 32768;
+
 /// A colour batch holding at least this many constraints is split across threads.
 #[cfg(feature = "parallel")]
 const PARALLEL_MIN: usize = 16 * 1024;
@@ -102,6 +125,11 @@ pub(crate) struct ColourLayout {
     pub slot_of: Vec<u32>,
     pub segments: Vec<Segment>,
     pub batches: Vec<Batch>,
+    /// The largest `b - a` of a coloured slot: how far apart two points of one constraint
+    /// can be stored, which bounds how far the frontier sweep lets colours lag.
+    pub span: u32,
+    /// One past the largest point index.
+    pub extent: u32,
 }
 
 impl ColourLayout {
@@ -161,6 +189,12 @@ impl ColourLayout {
             slot_of: vec![0; n],
             segments: Vec::new(),
             batches: Vec::new(),
+            span: (0..n)
+                .filter(|&k| colour[k] != OVERFLOW)
+                .map(|k| hi(k) - lo(k))
+                .max()
+                .unwrap_or(0),
+            extent: points as u32,
         };
         for (s, &k) in order.iter().enumerate() {
             out.slot_of[k as usize] = s as u32;
@@ -290,7 +324,7 @@ impl ColourLayout {
         forces: bool,
     ) {
         let kernel = Kernel::pick(projection);
-        self.sweep_with(kernel, points, inv_dt2, threads, forces);
+        self.sweep_with(kernel, points, inv_dt2, threads, forces, Order::Auto);
     }
 
     fn sweep_with(
@@ -300,6 +334,7 @@ impl ColourLayout {
         inv_dt2: f32,
         threads: u32,
         forces: bool,
+        order: Order,
     ) {
         let p = points.parts();
         let raw = Raw {
@@ -320,22 +355,124 @@ impl ColourLayout {
             inv_dt2,
             forces,
         };
+        let step = match order {
+            Order::Auto if self.frontier_worth_it() => Some(FRONTIER_STEP),
+            Order::Frontier(step) => Some(step),
+            _ => None,
+        };
+        if let Some(step) = step {
+            let (batches, segments) = (&self.batches, &self.segments);
+            let shape = (self.span, step, threads);
+            // SAFETY: every index was validated against the point count.
+            unsafe { frontier(kernel, &params, &raw, batches, segments, shape) };
+            return;
+        }
         for batch in &self.batches {
             let segments =
                 &self.segments[batch.segments.start as usize..batch.segments.end as usize];
-            let size = (batch.slots.end - batch.slots.start) as usize;
             let (lo, hi) = (batch.slots.start, batch.slots.end);
-            if !batch.sequential && parallel_worth_it(size, threads) {
-                #[cfg(feature = "parallel")]
-                split_across_threads(segments, lo, hi, threads as usize, &|segs, from, to| {
-                    // SAFETY: the shares of one colour touch disjoint points and slots.
-                    unsafe { kernel.segments(&params, &raw, segs, from, to) }
-                });
-            } else {
-                // SAFETY: one thread; every index was validated against the point count.
-                unsafe { kernel.segments(&params, &raw, segments, lo, hi) }
-            }
+            let threads = if batch.sequential { 1 } else { threads };
+            // SAFETY: every index was validated against the point count.
+            unsafe { colour_share(kernel, &params, &raw, segments, lo, hi, threads) }
         }
+    }
+}
+
+impl ColourLayout {
+    /// Whether a sweep should go by [`frontier`]: a set too large for the cache,
+    /// whose constraints join points stored close together (a cloth row is `span` points).
+    fn frontier_worth_it(&self) -> bool {
+        let colours = self.batches.iter().filter(|b| !b.sequential).count() as u64;
+        self.a.len() >= FRONTIER_MIN && 4 * colours * self.span as u64 <= self.extent as u64
+    }
+}
+
+/// The colour-by-colour sweep in the order of a frontier moving through the points, so that
+/// every colour finds the points it touches still in the cache: at each `step` points of
+/// frontier, colour `c` projects its slots whose first point lies below the frontier less
+/// `c * span`, colour by colour.
+///
+/// The result is the colour-by-colour sweep's, bit for bit. Two slots that share no point
+/// commute exactly, so only the order of slots that share one matters, and it is the same:
+/// a slot of colour `c` starting at `a` touches points up to `a + span`; a slot of a lower
+/// colour sharing one of them starts below `a + span`, so it is due one lag earlier and runs
+/// first; a slot of a higher colour sharing one starts at or above `a - span`, so it is due
+/// no earlier than this one, and within one step colours run in order. The overflow batch,
+/// whose slots share points, runs last, after every colour, as it always does.
+///
+/// A colour's share of one step is split across `threads` threads when it is large enough,
+/// as a whole colour is in the colour-by-colour sweep.
+///
+/// # Safety
+/// As [`Kernel::segments`].
+unsafe fn frontier(
+    kernel: Kernel,
+    p: &Params<'_>,
+    raw: &Raw,
+    batches: &[Batch],
+    segments: &[Segment],
+    (span, step, threads): (u32, u32, u32),
+) {
+    // At most 64 colours; the overflow batch is the last one.
+    let colours = batches.iter().take_while(|b| !b.sequential).count();
+    let mut done = [0u32; 64];
+    for (d, b) in done.iter_mut().zip(batches) {
+        *d = b.slots.start;
+    }
+    let mut front = 0u64;
+    loop {
+        front += step as u64;
+        let mut finished = true;
+        for (c, b) in batches[..colours].iter().enumerate() {
+            let limit = front as i64 - c as i64 * span as i64;
+            let (from, end) = (done[c], b.slots.end);
+            if from < end && limit > 0 {
+                let ahead = &p.a[from as usize..end as usize];
+                let to = from + ahead.partition_point(|&a| (a as i64) < limit) as u32;
+                if to > from {
+                    let segs = &segments[b.segments.start as usize..b.segments.end as usize];
+                    // SAFETY: the caller's contract.
+                    unsafe { colour_share(kernel, p, raw, segs, from, to, threads) };
+                    done[c] = to;
+                }
+            }
+            finished &= done[c] == end;
+        }
+        if finished {
+            break;
+        }
+    }
+    for b in &batches[colours..] {
+        let segs = &segments[b.segments.start as usize..b.segments.end as usize];
+        // SAFETY: the caller's contract.
+        unsafe { kernel.segments(p, raw, segs, b.slots.start, b.slots.end) };
+    }
+}
+
+/// Projects slots `lo..hi` of one colour's `segments`, split across `threads` threads when
+/// there are enough of them to be worth a fork.
+///
+/// # Safety
+/// As [`Kernel::segments`]; with `threads > 1` the slots must be of one colour (no two
+/// share a point).
+unsafe fn colour_share(
+    kernel: Kernel,
+    p: &Params<'_>,
+    raw: &Raw,
+    segments: &[Segment],
+    lo: u32,
+    hi: u32,
+    threads: u32,
+) {
+    if parallel_worth_it((hi - lo) as usize, threads) {
+        #[cfg(feature = "parallel")]
+        split_across_threads(segments, lo, hi, threads as usize, &|segs, from, to| {
+            // SAFETY: the shares of one colour touch disjoint points and slots.
+            unsafe { kernel.segments(p, raw, segs, from, to) }
+        });
+    } else {
+        // SAFETY: passed on from the caller.
+        unsafe { kernel.segments(p, raw, segments, lo, hi) }
     }
 }
 
@@ -1009,21 +1146,29 @@ mod tests {
         assert!((g.start..g.start + g.len).contains(&(s as u32)));
     }
 
+    /// The points of a `w` x `h` grid 0.1 m apart in the cloth layout, 0.1 kg each, the top
+    /// row pinned.
+    fn grid(w: u32, h: u32) -> Vec<verlet_core::Point> {
+        use verlet_core::{Point, Vec2};
+        let mut grid = vec![Point::new(Vec2::zeros()); (w * h) as usize];
+        for r in 0..h {
+            for c in 0..w {
+                let p = Point::new(Vec2::new(c as f32 * 0.1, -(r as f32) * 0.1)).with_mass(0.1);
+                grid[cloth_index(w, r, c) as usize] = if r == 0 { p.pinned() } else { p };
+            }
+        }
+        grid
+    }
+
     #[test]
     fn the_vector_and_the_portable_kernels_give_the_same_bits() {
-        use verlet_core::{Point, PointStorage, Points, Vec2, integrate};
+        use verlet_core::{PointStorage, Points, Vec2, integrate};
         // A 24 x 9 grid in the cloth layout (runs of 12, 11 and 24: blocks of 8 and 4 and
         // single tails), plus diagonals (gathered), some compliant, the top row pinned,
         // sagged by a prediction.
         let (w, h) = (24u32, 9u32);
         let at = |r, c| cloth_index(w, r, c);
-        let mut grid = vec![Point::new(Vec2::zeros()); (w * h) as usize];
-        for r in 0..h {
-            for c in 0..w {
-                let p = Point::new(Vec2::new(c as f32 * 0.1, -(r as f32) * 0.1)).with_mass(0.1);
-                grid[at(r, c) as usize] = if r == 0 { p.pinned() } else { p };
-            }
-        }
+        let grid = grid(w, h);
         let mut points = Points::new();
         points.add_all(&grid).unwrap();
         let (mut a, mut b, mut compliance) = (Vec::new(), Vec::new(), Vec::new());
@@ -1094,7 +1239,7 @@ mod tests {
             let mut view = PointsMut::from_slices(p.slices_mut());
             l.begin_substep(&mut view, kernel.mode == SHAKE, 1);
             for _ in 0..3 {
-                l.sweep_with(kernel, &mut view, 3600.0, 1, forces);
+                l.sweep_with(kernel, &mut view, 3600.0, 1, forces, Order::Auto);
             }
             let s = p.slices();
             let mut bits: Vec<u32> = s.vx.iter().chain(s.vy).map(|v| v.to_bits()).collect();
@@ -1111,6 +1256,96 @@ mod tests {
             for forces in [true, false] {
                 let (fast, slow) = (run(picked, forces), run(portable, forces));
                 assert_eq!(fast, slow, "{projection:?}, forces {forces}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_frontier_sweep_gives_the_colour_by_colour_bits() {
+        use verlet_core::{Point, PointStorage, Points, Vec2, integrate};
+        // A 40 x 30 grid in the cloth layout with diagonals (runs and gathers), some links
+        // compliant, the top row pinned; and the same links with the points numbered at
+        // random, so that they are far apart (a span near the whole set).
+        let (w, h) = (40u32, 30u32);
+        let at = |r, c| cloth_index(w, r, c);
+        let grid = grid(w, h);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for r in 0..h {
+            for c in 0..w {
+                if c + 1 < w {
+                    a.push(at(r, c));
+                    b.push(at(r, c + 1));
+                }
+                if r + 1 < h {
+                    a.push(at(r, c));
+                    b.push(at(r + 1, c));
+                    if c + 1 < w && (r + c) % 3 == 0 {
+                        a.push(at(r, c));
+                        b.push(at(r + 1, c + 1));
+                    }
+                }
+            }
+        }
+        let n = a.len();
+        let compliance: Vec<f32> = (0..n)
+            .map(|k| if k % 7 == 0 { 1e-4 } else { 0.0 })
+            .collect();
+        let stiffness = vec![1.0; n];
+        let scramble: Vec<u32> = {
+            // A fixed permutation of the points (a linear congruential shuffle).
+            let mut order: Vec<u32> = (0..w * h).collect();
+            let mut x = 12345u64;
+            for i in (1..order.len()).rev() {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                order.swap(i, (x >> 33) as usize % (i + 1));
+            }
+            order
+        };
+        for scrambled in [false, true] {
+            let map = |i: u32| if scrambled { scramble[i as usize] } else { i };
+            let mut pts = vec![Point::new(Vec2::zeros()); grid.len()];
+            for (i, p) in grid.iter().enumerate() {
+                pts[map(i as u32) as usize] = *p;
+            }
+            let (a, b): (Vec<u32>, Vec<u32>) = (
+                a.iter().map(|&i| map(i)).collect(),
+                b.iter().map(|&i| map(i)).collect(),
+            );
+            let mut points = Points::new();
+            points.add_all(&pts).unwrap();
+            let rest: Vec<f32> = (0..n)
+                .map(|k| {
+                    let s = points.slices();
+                    (s.position(b[k] as usize) - s.position(a[k] as usize)).norm()
+                })
+                .collect();
+            let layout = ColourLayout::build(&a, &b, &rest, &compliance, &stiffness);
+            integrate::predict(
+                &mut points,
+                1.0 / 60.0,
+                0.0,
+                Vec2::new(0.4, -9.81),
+                Default::default(),
+            );
+            let kernel = Kernel::pick(Projection::Xpbd);
+            let run = |step: Option<u32>| {
+                let (mut p, mut l) = (points.clone(), layout.clone());
+                let mut view = PointsMut::from_slices(p.slices_mut());
+                l.begin_substep(&mut view, false, 1);
+                for _ in 0..4 {
+                    let order = step.map_or(Order::Colours, Order::Frontier);
+                    l.sweep_with(kernel, &mut view, 3600.0, 1, true, order);
+                }
+                let s = p.slices();
+                let mut bits: Vec<u32> = s.vx.iter().chain(s.vy).map(|v| v.to_bits()).collect();
+                bits.extend(l.lambda.iter().map(|v| v.to_bits()));
+                bits
+            };
+            let plain = run(None);
+            for step in [1, 7, 64, 1000, 1 << 20] {
+                assert_eq!(run(Some(step)), plain, "scrambled {scrambled}, step {step}");
             }
         }
     }
