@@ -96,6 +96,14 @@ fn seed_cloth(n: usize) -> seed::SeedWorld {
     w
 }
 
+/// The median time of `sweep` in `pool`, all 15 batches in one `install`, as a world steps
+/// inside its pool, after one sweep in an `install` of its own: in some runs the first
+/// `install` into a fresh pool ran a whole measurement with its second thread asleep.
+fn in_pool(pool: &rayon::ThreadPool, inner: usize, mut sweep: impl FnMut() + Send) -> Duration {
+    pool.install(&mut sweep);
+    pool.install(|| median(15, inner, sweep))
+}
+
 fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -119,6 +127,7 @@ fn benches(c: &mut Criterion) {
         g.bench_function("verlet coloured, 1 thread", |b| b.iter(|| s.sweep()));
         let two = pool(2);
         let mut s2 = Sweeper::new(n, Solver::Coloured, 2, false);
+        two.install(|| s2.sweep());
         g.bench_function("verlet coloured, 2 threads", |b| {
             // Inside the pool for the whole measurement, as a world steps inside its pool:
             // a hop into the pool per sweep would be timed too.
@@ -161,11 +170,11 @@ fn summary() {
         let mut s = Sweeper::new(n, Solver::Coloured, 1, false);
         let e1 = per(median(15, inner, || s.sweep()));
         let mut s2 = Sweeper::new(n, Solver::Coloured, 2, false);
-        let e2 = per(two.install(|| median(15, inner, || s2.sweep())));
+        let e2 = per(in_pool(&two, inner, || s2.sweep()));
         let mut f = Sweeper::new(n, Solver::Coloured, 1, true);
         let f1 = per(median(15, inner, || f.sweep()));
         let mut f2 = Sweeper::new(n, Solver::Coloured, 2, true);
-        let f2 = per(two.install(|| median(15, inner, || f2.sweep())));
+        let f2 = per(in_pool(&two, inner, || f2.sweep()));
         let mut gs = Sweeper::new(n, Solver::GaussSeidel, 1, false);
         let eg = per(median(15, inner, || gs.sweep()));
         println!(

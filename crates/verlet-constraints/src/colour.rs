@@ -367,13 +367,26 @@ impl ColourLayout {
             unsafe { frontier(kernel, &params, &raw, batches, segments, shape) };
             return;
         }
+        #[cfg(feature = "parallel")]
+        if self.batches.iter().any(|b| chunks(b, threads) > 1) {
+            // SAFETY: every index was validated against the point count.
+            unsafe {
+                team_sweep(
+                    kernel,
+                    &params,
+                    &raw,
+                    &self.batches,
+                    &self.segments,
+                    threads,
+                )
+            };
+            return;
+        }
         for batch in &self.batches {
             let segments =
                 &self.segments[batch.segments.start as usize..batch.segments.end as usize];
-            let (lo, hi) = (batch.slots.start, batch.slots.end);
-            let threads = if batch.sequential { 1 } else { threads };
-            // SAFETY: every index was validated against the point count.
-            unsafe { colour_share(kernel, &params, &raw, segments, lo, hi, threads) }
+            // SAFETY: one thread; every index was validated against the point count.
+            unsafe { kernel.segments(&params, &raw, segments, batch.slots.start, batch.slots.end) }
         }
     }
 }
@@ -541,6 +554,110 @@ fn parallel_worth_it(size: usize, threads: u32) -> bool {
 #[cfg(not(feature = "parallel"))]
 fn parallel_worth_it(_: usize, _: u32) -> bool {
     false
+}
+
+/// Slots a member of a [`team_sweep`] claims at a time.
+#[cfg(feature = "parallel")]
+const CHUNK: u32 = 4096;
+
+/// Into how many chunks [`team_sweep`] cuts `batch`: one for a colour too small to share
+/// (or the overflow batch, whose slots go in order).
+#[cfg(feature = "parallel")]
+fn chunks(batch: &Batch, threads: u32) -> u32 {
+    let size = batch.slots.end - batch.slots.start;
+    if batch.sequential || !parallel_worth_it(size as usize, threads) {
+        1
+    } else {
+        size.div_ceil(CHUNK)
+    }
+}
+
+/// The colour-by-colour sweep on a team of `threads` threads. The members claim chunks of
+/// the current colour, and start on the next colour once every chunk of this one is
+/// finished, spinning meanwhile: a member never sleeps between colours, so none has to be
+/// woken for each one (in the distance bench, rayon's join per colour, waiting on wake-ups,
+/// ran whole two-thread measurements at one-thread speed). Even members claim from the front
+/// of a colour and odd ones from the back, so that on two threads each keeps to its own half
+/// of the points, and of its cache, from colour to colour. A member that starts late joins
+/// in at the current colour; one that never starts costs nothing, the others do its share.
+/// Who does which chunk cannot change a bit: the chunks of one colour touch disjoint points.
+///
+/// # Safety
+/// As [`Kernel::segments`].
+#[cfg(feature = "parallel")]
+unsafe fn team_sweep(
+    kernel: Kernel,
+    p: &Params<'_>,
+    raw: &Raw,
+    batches: &[Batch],
+    segments: &[Segment],
+    threads: u32,
+) {
+    use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+    // Per batch (at most 64 colours and the overflow batch): chunks claimed from the front
+    // (low 32 bits) and from the back (high 32 bits), and chunks finished.
+    let claimed: [AtomicU64; 65] = std::array::from_fn(|_| AtomicU64::new(0));
+    let finished: [AtomicU32; 65] = std::array::from_fn(|_| AtomicU32::new(0));
+    let member = |m: u32| {
+        for (c, b) in batches.iter().enumerate() {
+            if c > 0 {
+                let before = chunks(&batches[c - 1], threads);
+                while finished[c - 1].load(Ordering::Acquire) < before {
+                    std::hint::spin_loop();
+                }
+            }
+            let (n, (lo, hi)) = (chunks(b, threads), (b.slots.start, b.slots.end));
+            let segs = &segments[b.segments.start as usize..b.segments.end as usize];
+            let back = m % 2 == 1;
+            while let Some(k) = claim(&claimed[c], n, back) {
+                let (from, to) = if n == 1 {
+                    (lo, hi)
+                } else {
+                    (lo + k * CHUNK, hi.min(lo + (k + 1) * CHUNK))
+                };
+                // SAFETY: the caller's contract; a chunk is claimed by one member, and the
+                // chunks of one colour touch disjoint points and slots.
+                unsafe { kernel.segments(p, raw, segs, from, to) };
+                finished[c].fetch_add(1, Ordering::Release);
+            }
+        }
+    };
+    team(0, threads, &member);
+}
+
+/// Claims the next of `n` chunks from the front or the back of `claimed` (front count in
+/// the low 32 bits, back count in the high ones), or `None` once all are claimed.
+#[cfg(feature = "parallel")]
+fn claim(claimed: &std::sync::atomic::AtomicU64, n: u32, back: bool) -> Option<u32> {
+    use std::sync::atomic::Ordering;
+    let mut now = claimed.load(Ordering::Relaxed);
+    loop {
+        let (front, rear) = (now as u32, (now >> 32) as u32);
+        if front + rear >= n {
+            return None;
+        }
+        let (next, k) = if back {
+            (now + (1 << 32), n - 1 - rear)
+        } else {
+            (now + 1, front)
+        };
+        match claimed.compare_exchange_weak(now, next, Ordering::Relaxed, Ordering::Relaxed) {
+            Ok(_) => return Some(k),
+            Err(actual) => now = actual,
+        }
+    }
+}
+
+/// Runs `member(m)` for `m` in `first..first + threads` on up to that many threads of the
+/// current rayon pool at once (on fewer if the pool's threads are busy: then a member runs
+/// after the others, and finds nothing left to do).
+#[cfg(feature = "parallel")]
+fn team(first: u32, threads: u32, member: &(impl Fn(u32) + Sync)) {
+    if threads <= 1 {
+        member(first);
+        return;
+    }
+    rayon::join(|| member(first), || team(first + 1, threads - 1, member));
 }
 
 /// Runs `each` over the slots `lo..hi` of one colour's `segments`, split in halves across

@@ -347,8 +347,11 @@ impl World {
     /// Sets how many threads the world steps with (1..=[`MAX_THREADS`]; default 1). The
     /// world then runs its steps in a rayon pool of its own with that many threads, and
     /// splits integration and large constraint batches across them; a world of fewer than
-    /// [`PARALLEL_MIN_POINTS`] points steps on the calling thread. Results are bit-identical
-    /// for any thread count. Without the `parallel` feature only 1 is accepted.
+    /// [`PARALLEL_MIN_POINTS`] points steps on the calling thread. While a step runs, the
+    /// pool's other threads keep looking for work rather than sleep (they spin), so that a
+    /// split never waits for a thread to wake; between steps they sleep. Results are
+    /// bit-identical for any thread count. Without the `parallel` feature only 1 is
+    /// accepted.
     pub fn set_threads(&mut self, threads: u32) -> Result<(), WorldError> {
         if !(1..=MAX_THREADS).contains(&threads) || (threads > 1 && !cfg!(feature = "parallel")) {
             return Err(WorldError::InvalidThreads {
@@ -578,7 +581,14 @@ impl World {
             && let Some(pool) = self.pool.take()
         {
             let threads = self.threads;
-            pool.install(|| self.run_step(dt, h, threads));
+            pool.install(|| {
+                let done = std::sync::atomic::AtomicBool::new(false);
+                let step = || {
+                    self.run_step(dt, h, threads);
+                    done.store(true, std::sync::atomic::Ordering::Release);
+                };
+                rayon::join(step, || stay_at_hand(&done, threads - 1));
+            });
             self.pool = Some(pool);
             return Ok(());
         }
@@ -736,6 +746,29 @@ impl World {
         st.total = Duration::ZERO;
         st.repaired_points = 0;
         st.asleep = true;
+    }
+}
+
+/// Keeps `helpers` threads of the world's pool looking for work until `done`: each takes the
+/// jobs the step's stages hand out (the halves of a split, the members of a team) the
+/// moment they appear, instead of sleeping between them. A sleeping pool thread must be
+/// woken for each, and on a virtual machine that can take longer than the job: two-thread
+/// steps then ran at one-thread speed. A helper that never starts, because the step ended
+/// first, returns at once.
+#[cfg(feature = "parallel")]
+fn stay_at_hand(done: &std::sync::atomic::AtomicBool, helpers: u32) {
+    use std::sync::atomic::Ordering;
+    let help = || {
+        while !done.load(Ordering::Acquire) {
+            if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                std::hint::spin_loop();
+            }
+        }
+    };
+    if helpers > 1 {
+        rayon::join(help, || stay_at_hand(done, helpers - 1));
+    } else if helpers == 1 {
+        help();
     }
 }
 
