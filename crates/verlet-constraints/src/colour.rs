@@ -9,25 +9,31 @@
 //!
 //! Within a colour the constraints are sorted by their points, and the solver looks for
 //! *runs*: stretches where both endpoints advance by one from constraint to constraint
-//! (`a, b`, `a + 1, b + 1`, ...). A run reads and writes plain contiguous slices, so the
-//! compiler vectorises it (8 wide with AVX2 and FMA, selected at run time; 4 wide with the
-//! SSE2 every x86-64 has). Builders that lay their points out for it — the cloth of
-//! `verlet_world::scene` stores each row's even columns, then its odd ones — get runs
-//! that cover nearly every constraint. Constraints outside runs are gathered one by one.
-//! Every path does the same operations in the same order, so the result is bit-identical
-//! whichever runs where, and whatever the number of threads.
+//! (`a, b`, `a + 1, b + 1`, ...). A run reads and writes plain contiguous slices. Where the
+//! CPU has AVX2 and FMA (detected at run time) a run goes through the intrinsics of
+//! `simd`: blocks of 8 links, then one of 4, then the last few one by one; elsewhere the
+//! compiler vectorises the portable loop (4 wide with the SSE2 every x86-64 has). Builders
+//! that lay their points out for it — the cloth of `verlet_world::scene` stores each row's
+//! even columns, then its odd ones — get runs that cover nearly every constraint.
+//! Constraints outside runs are gathered one by one. Every path does the same operations in
+//! the same order, so the result is bit-identical whichever runs where, and whatever the
+//! number of threads.
 //!
 //! The sweep uses fused multiply-adds (`f32::mul_add`) for the squared length and for
-//! moving the points: one rounding instead of two, and 15 % off the sweep's time on the
-//! 128 x 128 cloth of `cargo bench --bench distance`. A fused multiply-add is correctly
-//! rounded by definition, so it gives the same bits wherever it runs: as one instruction
-//! where the CPU has FMA (x86-64 with AVX2, every aarch64), in software elsewhere (slower,
-//! the same result).
+//! moving the points: one rounding instead of two, and fewer instructions. A fused
+//! multiply-add is correctly rounded by definition, so it gives the same bits wherever it
+//! runs: as one instruction where the CPU has FMA (x86-64 with AVX2, every aarch64), in
+//! software elsewhere (slower, the same result).
 //!
-//! Large colours are split across threads (rayon). Each thread writes only points of its
-//! own constraints, which the colouring keeps disjoint: that is the whole safety argument
-//! for the shared-pointer writes below. Small colours stay on one thread, where a fork and
-//! join would cost more than it saves.
+//! A set too large for the last-level cache is swept in the order of a frontier moving
+//! through the points (`frontier`), so that each colour finds its points still cached
+//! from the colour before; the result is the colour-by-colour one, bit for bit.
+//!
+//! Large colours are shared by a team of threads (rayon) that claim chunks of a colour and
+//! meet at a barrier before the next (`team_sweep`). Each thread writes only points of
+//! its own constraints, which the colouring keeps disjoint: that is the whole safety
+//! argument for the shared-pointer writes below. Small colours stay on one thread, where
+//! sharing would cost more than it saves.
 //!
 //! A point in more than 64 constraints exhausts the colours; the constraints that find no
 //! colour go to a last batch solved sequentially, in insertion order.
