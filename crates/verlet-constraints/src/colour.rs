@@ -581,8 +581,8 @@ fn chunks(batch: &Batch, threads: u32) -> u32 {
 /// The colour-by-colour sweep on a team of `threads` threads. The members claim chunks of
 /// the current colour, and start on the next colour once every chunk of this one is
 /// finished, spinning meanwhile: a member never sleeps between colours, so none has to be
-/// woken for each one (in the distance bench, rayon's join per colour, waiting on wake-ups,
-/// ran whole two-thread measurements at one-thread speed). Even members claim from the front
+/// woken for each one (in the distance bench, rayon's join per colour, whose idle threads
+/// sleep, ran whole two-thread measurements at one-thread speed). Even members claim from the front
 /// of a colour and odd ones from the back, so that on two threads each keeps to its own half
 /// of the points, and of its cache, from colour to colour. A member that starts late joins
 /// in at the current colour; one that never starts costs nothing, the others do its share.
@@ -962,12 +962,13 @@ fn run_slices<const MODE: u8, const UNIFORM: bool, const KEEP: bool, const RIGID
 }
 
 /// The run kernels in AVX2 and FMA intrinsics, written once over the lane type: `w8` is
-/// 8 wide (`__m256`), `w4` 4 wide (`__m128`, for the tail of a run). Lane by lane they do
-/// exactly the arithmetic of [`project`] and [`run_slices`], so they give the portable
-/// loop's bits; `the_vector_and_the_portable_kernels_give_the_same_bits` checks it. Left to
-/// the compiler, the same loop ran 8 wide and left up to 7 links of each run to a scalar
-/// tail; written out, the 128 x 128 cloth of `cargo bench --bench distance` sweeps faster
-/// (see docs/PERFORMANCE.md). SHAKE keeps the compiler's loop.
+/// 8 wide (`__m256`), `w4` 4 wide (`__m128`) and `w1` one `f32`, for the tail of a run.
+/// Lane by lane they do exactly the arithmetic of [`project`] and [`run_slices`], so they
+/// give the portable loop's bits; `the_vector_and_the_portable_kernels_give_the_same_bits`
+/// checks it. Left to the compiler, one loop over a run ran 8 wide and left up to 7 links
+/// to a scalar tail, and whether a block of known length vectorised at all depended on how
+/// the loop was written; written out, every run is blocks of 8, one of 4 and single lanes,
+/// whatever the compiler decides. SHAKE keeps the compiler's loop.
 #[cfg(target_arch = "x86_64")]
 mod simd {
     /// Pointers to the first slot of a run and to its ends' first points.

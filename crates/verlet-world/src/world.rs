@@ -751,10 +751,10 @@ impl World {
 
 /// Keeps `helpers` threads of the world's pool looking for work until `done`: each takes the
 /// jobs the step's stages hand out (the halves of a split, the members of a team) the
-/// moment they appear, instead of sleeping between them. A sleeping pool thread must be
-/// woken for each, and on a virtual machine that can take longer than the job: two-thread
-/// steps then ran at one-thread speed. A helper that never starts, because the step ended
-/// first, returns at once.
+/// moment they appear, instead of sleeping between them and waiting to be woken. On the
+/// virtual machine of docs/PERFORMANCE.md, two-thread steps without helpers often ran at
+/// one-thread speed. A helper that never starts, because the step ended first, returns at
+/// once.
 #[cfg(feature = "parallel")]
 fn stay_at_hand(done: &std::sync::atomic::AtomicBool, helpers: u32) {
     use std::sync::atomic::Ordering;
