@@ -95,18 +95,14 @@ fn the_coloured_solver_holds_a_cloth_as_well_as_insertion_order() {
 }
 
 #[test]
-fn the_cloth_layout_puts_nearly_every_link_in_a_vector_run() {
+fn the_cloth_layout_puts_every_link_in_a_vector_run() {
     let (mut w, cloth, links) = cloth_world(128, 128, Solver::Coloured, Projection::Xpbd);
     w.step(1.0 / 60.0).unwrap();
     let (colours, in_runs) = w.stage(links).unwrap().colouring().unwrap();
     assert_eq!(colours, 4);
-    // Greedy colouring gives the two edge columns' vertical links a horizontal colour; they
-    // are gathered. Everything else is in runs.
-    assert!(
-        in_runs as f64 >= 0.99 * cloth.links.len() as f64,
-        "{in_runs} of {}",
-        cloth.links.len()
-    );
+    // The cloth adds its vertical links first, so the greedy colouring gives each row's
+    // verticals one colour, edge columns included, and nothing is left to gather.
+    assert_eq!(in_runs, cloth.links.len());
 }
 
 #[test]

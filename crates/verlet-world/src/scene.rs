@@ -233,13 +233,16 @@ fn cloth_slot(w: usize, c: usize) -> usize {
 
 /// Builds a cloth hung from its whole top row (a pinned straight row of inextensible links
 /// carrying a load would need unbounded tension; pinning every top point avoids that).
-/// Links are added row by row from the top: each row's horizontal links, then the vertical
-/// (and diagonal) links down to the next row.
+/// Links are added in three passes, each row by row from the top: every vertical link,
+/// then every horizontal one, then (with shear) the diagonals.
 ///
 /// Within a row the points are stored even columns first, then odd columns. The links of
 /// each colour of the coloured solver ([`verlet_constraints::Solver::Coloured`]) then join
 /// consecutive points to consecutive points — (0, 1), (2, 3), ... become slots (k, k + w/2)
-/// — and the whole cloth is solved by the vector path.
+/// — and the whole cloth is solved by the vector path. The verticals go first so that the
+/// greedy colouring gives every one of them the colour of its row: added row by row after
+/// the horizontals, the links down from a row's two end points took other colours than
+/// the rest of the row, and were projected one by one.
 #[cfg(feature = "constraints")]
 pub fn cloth(
     world: &mut World,
@@ -272,19 +275,21 @@ pub fn cloth(
     let points = world.add_points(&pts)?;
     let at = |r: usize, c: usize| points.start + r * w + cloth_slot(w, c);
     let mut pairs = Vec::new();
+    for r in 0..h - 1 {
+        for c in 0..w {
+            pairs.push((at(r, c), at(r + 1, c)));
+        }
+    }
     for r in 0..h {
         for c in 0..w - 1 {
             pairs.push((at(r, c), at(r, c + 1)));
         }
-        if r + 1 < h {
-            for c in 0..w {
-                pairs.push((at(r, c), at(r + 1, c)));
-            }
-            if spec.shear {
-                for c in 0..w - 1 {
-                    pairs.push((at(r, c), at(r + 1, c + 1)));
-                    pairs.push((at(r, c + 1), at(r + 1, c)));
-                }
+    }
+    if spec.shear {
+        for r in 0..h - 1 {
+            for c in 0..w - 1 {
+                pairs.push((at(r, c), at(r + 1, c + 1)));
+                pairs.push((at(r, c + 1), at(r + 1, c)));
             }
         }
     }
