@@ -64,9 +64,10 @@ enum Order {
     Frontier(u32),
 }
 
-/// A set of at least this many constraints is swept by [`frontier`]:
-/// about where a cloth's points and links outgrow an 8 MiB last-level cache. Below it the
-/// data stays cached anyway, and the frontier's restarts cost a little.
+/// A set of at least this many constraints is swept by [`frontier`]: about where a
+/// cloth's points, links and start offsets outgrow an 8 MiB last-level cache.
+/// Below it the data stays cached anyway, and the frontier's restarts cost more than they
+/// save (a 512 x 512 cloth, half this size, swept 12 % slower by it).
 const FRONTIER_MIN: usize = 1 << 20;
 
 /// Points the frontier of [`frontier`] advances by at a time: large enough that each
@@ -136,6 +137,10 @@ pub(crate) struct ColourLayout {
     pub span: u32,
     /// One past the largest point index.
     pub extent: u32,
+    /// Whether this substep's start offsets and zeroed multipliers are owed to the first
+    /// sweep: a frontier sweep forms them slot by slot as it reaches them, while the
+    /// starts are in the cache, instead of in a pass of their own.
+    pub owed: bool,
 }
 
 impl ColourLayout {
@@ -201,6 +206,7 @@ impl ColourLayout {
                 .max()
                 .unwrap_or(0),
             extent: points as u32,
+            owed: false,
         };
         for (s, &k) in order.iter().enumerate() {
             out.slot_of[k as usize] = s as u32;
@@ -294,17 +300,42 @@ impl ColourLayout {
 
     /// Once per substep: every slot's start offset `start(b) - start(a)` (the starts stay put
     /// for the whole substep, so the iterations read one pair of floats instead of four),
-    /// the multipliers back to zero, and for SHAKE the start-of-substep unit gradient.
+    /// the multipliers back to zero, and for SHAKE the start-of-substep unit gradient. For a
+    /// set the frontier sweeps, the offsets and multipliers are left to the first sweep.
     pub fn begin_substep(&mut self, points: &mut PointsMut<'_>, shake: bool, threads: u32) {
-        {
-            let p = points.parts();
-            let starts = [p.start_x, p.start_y];
-            let out = [&mut self.s0x[..], &mut self.s0y[..], &mut self.lambda[..]];
-            let ends = [&self.a[..], &self.b[..]];
-            start_offsets(&self.segments, ends, starts, out, 0, threads);
+        self.owed = true;
+        if !self.frontier_worth_it() {
+            self.settle(points, threads);
         }
         if shake {
             self.start_gradients(points);
+        }
+    }
+
+    /// Forms the start offsets and zeroes the multipliers now, if they are owed.
+    fn settle(&mut self, points: &mut PointsMut<'_>, threads: u32) {
+        if !std::mem::take(&mut self.owed) {
+            return;
+        }
+        let p = points.parts();
+        let ends = [&self.a[..], &self.b[..]];
+        let out = Offsets {
+            s0: [self.s0x.as_mut_ptr(), self.s0y.as_mut_ptr()],
+            lambda: self.lambda.as_mut_ptr(),
+        };
+        let starts = [p.start_x, p.start_y];
+        // SAFETY: `out` points at this layout's own arrays, one slot per constraint, and
+        // the split hands disjoint slots to each thread.
+        unsafe {
+            start_offsets(
+                &self.segments,
+                ends,
+                starts,
+                &out,
+                0,
+                self.a.len() as u32,
+                threads,
+            )
         }
     }
 
@@ -342,12 +373,22 @@ impl ColourLayout {
         forces: bool,
         order: Order,
     ) {
+        let step = match order {
+            Order::Auto if self.frontier_worth_it() => Some(FRONTIER_STEP),
+            Order::Frontier(step) => Some(step),
+            _ => None,
+        };
+        if step.is_none() {
+            self.settle(points, threads);
+        }
+        let owed = std::mem::take(&mut self.owed);
         let p = points.parts();
         let raw = Raw {
             w: p.inv_mass.as_ptr(),
             dx: p.disp_x.as_mut_ptr(),
             dy: p.disp_y.as_mut_ptr(),
             lambda: self.lambda.as_mut_ptr(),
+            s0: [self.s0x.as_mut_ptr(), self.s0y.as_mut_ptr()],
         };
         let params = Params {
             a: &self.a,
@@ -356,19 +397,13 @@ impl ColourLayout {
             compliance: &self.compliance,
             stiffness: &self.stiffness,
             grad0: &self.grad0,
-            s0x: &self.s0x,
-            s0y: &self.s0y,
+            starts: [p.start_x, p.start_y],
             inv_dt2,
             forces,
         };
-        let step = match order {
-            Order::Auto if self.frontier_worth_it() => Some(FRONTIER_STEP),
-            Order::Frontier(step) => Some(step),
-            _ => None,
-        };
         if let Some(step) = step {
             let (batches, segments) = (&self.batches, &self.segments);
-            let shape = (self.span, step, threads);
+            let shape = (self.span, step, threads, owed);
             // SAFETY: every index was validated against the point count.
             unsafe { frontier(kernel, &params, &raw, batches, segments, shape) };
             return;
@@ -420,7 +455,8 @@ impl ColourLayout {
 /// whose slots share points, runs last, after every colour, as it always does.
 ///
 /// A colour's share of one step is split across `threads` threads when it is large enough,
-/// as a whole colour is in the colour-by-colour sweep.
+/// as a whole colour is in the colour-by-colour sweep. With `owed`, each share first forms
+/// its slots' start offsets and zeroes their multipliers (the substep's first sweep).
 ///
 /// # Safety
 /// As [`Kernel::segments`].
@@ -430,7 +466,7 @@ unsafe fn frontier(
     raw: &Raw,
     batches: &[Batch],
     segments: &[Segment],
-    (span, step, threads): (u32, u32, u32),
+    (span, step, threads, owed): (u32, u32, u32, bool),
 ) {
     // At most 64 colours; the overflow batch is the last one.
     let colours = batches.iter().take_while(|b| !b.sequential).count();
@@ -451,7 +487,7 @@ unsafe fn frontier(
                 if to > from {
                     let segs = &segments[b.segments.start as usize..b.segments.end as usize];
                     // SAFETY: the caller's contract.
-                    unsafe { colour_share(kernel, p, raw, segs, from, to, threads) };
+                    unsafe { colour_share(kernel, p, raw, segs, (from, to), (threads, owed)) };
                     done[c] = to;
                 }
             }
@@ -463,13 +499,15 @@ unsafe fn frontier(
     }
     for b in &batches[colours..] {
         let segs = &segments[b.segments.start as usize..b.segments.end as usize];
+        let slots = (b.slots.start, b.slots.end);
         // SAFETY: the caller's contract.
-        unsafe { kernel.segments(p, raw, segs, b.slots.start, b.slots.end) };
+        unsafe { colour_share(kernel, p, raw, segs, slots, (1, owed)) };
     }
 }
 
 /// Projects slots `lo..hi` of one colour's `segments`, split across `threads` threads when
-/// there are enough of them to be worth a fork.
+/// there are enough of them to be worth a fork; with `owed`, each share first forms its
+/// slots' start offsets and zeroes their multipliers.
 ///
 /// # Safety
 /// As [`Kernel::segments`]; with `threads > 1` the slots must be of one colour (no two
@@ -479,61 +517,113 @@ unsafe fn colour_share(
     p: &Params<'_>,
     raw: &Raw,
     segments: &[Segment],
+    (lo, hi): (u32, u32),
+    (threads, owed): (u32, bool),
+) {
+    let share = |segs: &[Segment], from: u32, to: u32| {
+        // SAFETY: passed on from the caller; each share has slots of its own.
+        unsafe {
+            if owed {
+                let out = Offsets {
+                    s0: raw.s0,
+                    lambda: raw.lambda,
+                };
+                offsets_of(segs, [p.a, p.b], p.starts, &out, from, to);
+            }
+            kernel.segments(p, raw, segs, from, to)
+        }
+    };
+    if parallel_worth_it((hi - lo) as usize, threads) {
+        #[cfg(feature = "parallel")]
+        split_across_threads(segments, lo, hi, threads as usize, &share);
+    } else {
+        share(segments, lo, hi);
+    }
+}
+
+/// Where the start offsets and multipliers of a layout are written.
+struct Offsets {
+    s0: [*mut f32; 2],
+    lambda: *mut f32,
+}
+
+// SAFETY: `Offsets` is only shared by threads that write disjoint slots (`start_offsets`,
+// `colour_share`).
+unsafe impl Sync for Offsets {}
+
+/// Forms the start offsets of slots `lo..hi` and zeroes their multipliers, in halves
+/// across `threads` threads for a large set.
+///
+/// # Safety
+/// `out` has a slot for every constraint of `ends`, and nothing else touches slots
+/// `lo..hi` meanwhile.
+unsafe fn start_offsets(
+    segments: &[Segment],
+    ends: [&[u32]; 2],
+    starts: [&[f32]; 2],
+    out: &Offsets,
     lo: u32,
     hi: u32,
     threads: u32,
 ) {
-    if parallel_worth_it((hi - lo) as usize, threads) {
-        #[cfg(feature = "parallel")]
-        split_across_threads(segments, lo, hi, threads as usize, &|segs, from, to| {
-            // SAFETY: the shares of one colour touch disjoint points and slots.
-            unsafe { kernel.segments(p, raw, segs, from, to) }
-        });
-    } else {
-        // SAFETY: passed on from the caller.
-        unsafe { kernel.segments(p, raw, segments, lo, hi) }
-    }
-}
-
-/// Fills `s0x`, `s0y` with the start offsets of the slots of `segments` (whose first slot
-/// is `base`) and zeroes their multipliers; in halves across `threads` threads for a large
-/// set. A run's offsets are a difference of two contiguous stretches of starts, which the
-/// compiler vectorises; only gathered slots go through their indices.
-fn start_offsets(
-    segments: &[Segment],
-    [a, b]: [&[u32]; 2],
-    [sx, sy]: [&[f32]; 2],
-    [s0x, s0y, lambda]: [&mut [f32]; 3],
-    base: usize,
-    threads: u32,
-) {
     #[cfg(feature = "parallel")]
-    if threads > 1 && s0x.len() >= 2 * PARALLEL_MIN && segments.len() >= 2 {
-        let (left, right) = segments.split_at(segments.len() / 2);
-        let mid = right[0].start as usize - base;
-        let (x0, x1) = s0x.split_at_mut(mid);
-        let (y0, y1) = s0y.split_at_mut(mid);
-        let (l0, l1) = lambda.split_at_mut(mid);
+    if threads > 1 && (hi - lo) as usize >= 2 * PARALLEL_MIN {
+        let mid = lo + (hi - lo) / 2;
         let half = threads / 2;
+        // SAFETY: the halves have slots of their own.
         rayon::join(
-            || start_offsets(left, [a, b], [sx, sy], [x0, y0, l0], base, half),
-            || {
-                start_offsets(
-                    right,
-                    [a, b],
-                    [sx, sy],
-                    [x1, y1, l1],
-                    base + mid,
-                    threads - half,
-                )
-            },
+            || unsafe { start_offsets(segments, ends, starts, out, lo, mid, half) },
+            || unsafe { start_offsets(segments, ends, starts, out, mid, hi, threads - half) },
         );
         return;
     }
     let _ = threads;
-    for seg in segments {
-        let (t, n) = (seg.start as usize, seg.len as usize);
-        let (ox, oy) = (&mut s0x[t - base..][..n], &mut s0y[t - base..][..n]);
+    // SAFETY: passed on from the caller.
+    unsafe { offsets_of(segments, ends, starts, out, lo, hi) }
+}
+
+/// The segments that overlap slots `lo..hi`, each with the first slot and the number of
+/// slots of its overlap (segments are in slot order; a clipped run is still a run).
+fn clipped(
+    segments: &[Segment],
+    lo: u32,
+    hi: u32,
+) -> impl Iterator<Item = (&Segment, usize, usize)> {
+    let first = segments.partition_point(|g| g.start + g.len <= lo);
+    segments[first..]
+        .iter()
+        .take_while(move |g| g.start < hi)
+        .map(move |g| {
+            let (start, end) = (g.start.max(lo), (g.start + g.len).min(hi));
+            (g, start as usize, (end - start) as usize)
+        })
+}
+
+/// Forms `start(b) - start(a)` for the slots `lo..hi` of `segments` and zeroes their
+/// multipliers. A run's offsets are a difference of two contiguous stretches of starts,
+/// which the compiler vectorises; only gathered slots go through their indices.
+///
+/// # Safety
+/// As [`start_offsets`].
+unsafe fn offsets_of(
+    segments: &[Segment],
+    [a, b]: [&[u32]; 2],
+    [sx, sy]: [&[f32]; 2],
+    out: &Offsets,
+    lo: u32,
+    hi: u32,
+) {
+    for (seg, t, n) in clipped(segments, lo, hi) {
+        let end = t + n;
+        // SAFETY: slots `t..end` are the caller's to write.
+        let (ox, oy, lambda) = unsafe {
+            use std::slice::from_raw_parts_mut as m;
+            (
+                m(out.s0[0].add(t), n),
+                m(out.s0[1].add(t), n),
+                m(out.lambda.add(t), n),
+            )
+        };
         if seg.run {
             let (i, j) = (a[t] as usize, b[t] as usize);
             let (xa, xb, ya, yb) = (&sx[i..i + n], &sx[j..j + n], &sy[i..i + n], &sy[j..j + n]);
@@ -542,14 +632,14 @@ fn start_offsets(
                 oy[k] = yb[k] - ya[k];
             }
         } else {
-            for (k, (&i, &j)) in a[t..t + n].iter().zip(&b[t..t + n]).enumerate() {
+            for (k, (&i, &j)) in a[t..end].iter().zip(&b[t..end]).enumerate() {
                 let (i, j) = (i as usize, j as usize);
                 ox[k] = sx[j] - sx[i];
                 oy[k] = sy[j] - sy[i];
             }
         }
+        lambda.fill(0.0);
     }
-    lambda.fill(0.0);
 }
 
 #[cfg(feature = "parallel")]
@@ -697,6 +787,8 @@ struct Raw {
     dx: *mut f32,
     dy: *mut f32,
     lambda: *mut f32,
+    /// The start offsets, written only by the substep's first frontier sweep.
+    s0: [*mut f32; 2],
 }
 
 // SAFETY: `Raw` is only handed to threads that write disjoint elements (see `sweep`).
@@ -711,8 +803,8 @@ struct Params<'a> {
     compliance: &'a [f32],
     stiffness: &'a [f32],
     grad0: &'a [[f32; 2]],
-    s0x: &'a [f32],
-    s0y: &'a [f32],
+    /// The points' rounded start positions, for start offsets formed during a sweep.
+    starts: [&'a [f32]; 2],
     inv_dt2: f32,
     /// Whether the set reports forces, so every multiplier must be kept.
     forces: bool,
@@ -793,15 +885,7 @@ unsafe fn portable<const MODE: u8, const SIMD: bool>(
     lo: u32,
     hi: u32,
 ) {
-    // The first segment that reaches past `lo` (segments are in slot order).
-    let first = segments.partition_point(|g| g.start + g.len <= lo);
-    for seg in &segments[first..] {
-        if seg.start >= hi {
-            break;
-        }
-        let start = seg.start.max(lo);
-        let end = (seg.start + seg.len).min(hi);
-        let (s, n) = (start as usize, (end - start) as usize);
+    for (seg, s, n) in clipped(segments, lo, hi) {
         // SAFETY: passed on from the caller; a clipped run is still a run.
         unsafe {
             match (seg.run, seg.uniform, seg.rigid, p.forces) {
@@ -838,8 +922,9 @@ unsafe fn run<
     #[cfg(target_arch = "x86_64")]
     if SIMD && MODE != SHAKE && n >= 4 {
         let lanes = simd::Lanes {
-            s0: [p.s0x[s..s + n].as_ptr(), p.s0y[s..s + n].as_ptr()],
-            // SAFETY: the run's points `a0..a0 + n` and `b0..b0 + n` are inside the arrays.
+            // SAFETY: the run's slots `s..s + n` and points `a0..a0 + n`, `b0..b0 + n` are
+            // inside the arrays.
+            s0: unsafe { [raw.s0[0].add(s).cast_const(), raw.s0[1].add(s).cast_const()] },
             w: unsafe { [raw.w.add(a0), raw.w.add(b0)] },
             dx: unsafe { [raw.dx.add(a0), raw.dx.add(b0)] },
             dy: unsafe { [raw.dy.add(a0), raw.dy.add(b0)] },
@@ -896,7 +981,7 @@ unsafe fn run<
         };
         run_slices::<MODE, UNIFORM, KEEP, RIGID>(
             &params,
-            [&p.s0x[s..s + n], &p.s0y[s..s + n]],
+            [r(raw.s0[0].add(s), n), r(raw.s0[1].add(s), n)],
             [r(raw.w.add(a0), n), r(raw.w.add(b0), n)],
             m(raw.dx.add(a0), n),
             m(raw.dx.add(b0), n),
@@ -1162,8 +1247,8 @@ unsafe fn gather<const MODE: u8>(p: &Params<'_>, raw: &Raw, s: usize, n: usize) 
         // SAFETY: validated indices; this thread owns points i, j and slot t.
         unsafe {
             let (wa, wb) = (*raw.w.add(i), *raw.w.add(j));
-            let ex = p.s0x[t] + (*raw.dx.add(j) - *raw.dx.add(i));
-            let ey = p.s0y[t] + (*raw.dy.add(j) - *raw.dy.add(i));
+            let ex = *raw.s0[0].add(t) + (*raw.dx.add(j) - *raw.dx.add(i));
+            let ey = *raw.s0[1].add(t) + (*raw.dy.add(j) - *raw.dy.add(i));
             let g = if MODE == SHAKE { p.grad0[t] } else { [0.0; 2] };
             let lambda = raw.lambda.add(t);
             let (dl, cx, cy) = project::<MODE, false, true>(
@@ -1454,10 +1539,18 @@ mod tests {
                 Default::default(),
             );
             let kernel = Kernel::pick(Projection::Xpbd);
-            let run = |step: Option<u32>| {
+            let run = |step: Option<u32>, owed: bool| {
                 let (mut p, mut l) = (points.clone(), layout.clone());
                 let mut view = PointsMut::from_slices(p.slices_mut());
                 l.begin_substep(&mut view, false, 1);
+                if owed {
+                    // As for a set the frontier sweeps: the first sweep forms the offsets
+                    // and zeroes the multipliers, over whatever the last substep left.
+                    l.s0x.fill(f32::NAN);
+                    l.s0y.fill(f32::NAN);
+                    l.lambda.fill(1.0);
+                    l.owed = true;
+                }
                 for _ in 0..4 {
                     let order = step.map_or(Order::Colours, Order::Frontier);
                     l.sweep_with(kernel, &mut view, 3600.0, 1, true, order);
@@ -1467,9 +1560,20 @@ mod tests {
                 bits.extend(l.lambda.iter().map(|v| v.to_bits()));
                 bits
             };
-            let plain = run(None);
+            let plain = run(None, false);
+            assert_eq!(
+                run(None, true),
+                plain,
+                "scrambled {scrambled}, settled when owed"
+            );
             for step in [1, 7, 64, 1000, 1 << 20] {
-                assert_eq!(run(Some(step)), plain, "scrambled {scrambled}, step {step}");
+                for owed in [false, true] {
+                    let frontier = run(Some(step), owed);
+                    assert_eq!(
+                        frontier, plain,
+                        "scrambled {scrambled}, step {step}, owed {owed}"
+                    );
+                }
             }
         }
     }
