@@ -289,6 +289,13 @@ impl ColourLayout {
         }
     }
 
+    /// Whether a sweep should go by [`frontier`]: a set too large for the cache,
+    /// whose constraints join points stored close together (a cloth row is `span` points).
+    fn frontier_worth_it(&self) -> bool {
+        let colours = self.batches.iter().filter(|b| !b.sequential).count() as u64;
+        self.a.len() >= FRONTIER_MIN && 4 * colours * self.span as u64 <= self.extent as u64
+    }
+
     /// How many slots lie in runs: the share of the set the vector path covers.
     pub fn run_slots(&self) -> usize {
         self.segments
@@ -429,15 +436,6 @@ impl ColourLayout {
             // SAFETY: one thread; every index was validated against the point count.
             unsafe { kernel.segments(&params, &raw, segments, batch.slots.start, batch.slots.end) }
         }
-    }
-}
-
-impl ColourLayout {
-    /// Whether a sweep should go by [`frontier`]: a set too large for the cache,
-    /// whose constraints join points stored close together (a cloth row is `span` points).
-    fn frontier_worth_it(&self) -> bool {
-        let colours = self.batches.iter().filter(|b| !b.sequential).count() as u64;
-        self.a.len() >= FRONTIER_MIN && 4 * colours * self.span as u64 <= self.extent as u64
     }
 }
 
@@ -718,7 +716,7 @@ unsafe fn team_sweep(
             }
         }
     };
-    team(0, threads, &member);
+    verlet_core::parallel::team(threads, &member);
 }
 
 /// Claims the next of `n` chunks from the front or the back of `claimed` (front count in
@@ -742,18 +740,6 @@ fn claim(claimed: &std::sync::atomic::AtomicU64, n: u32, back: bool) -> Option<u
             Err(actual) => now = actual,
         }
     }
-}
-
-/// Runs `member(m)` for `m` in `first..first + threads` on up to that many threads of the
-/// current rayon pool at once (on fewer if the pool's threads are busy: then a member runs
-/// after the others, and finds nothing left to do).
-#[cfg(feature = "parallel")]
-fn team(first: u32, threads: u32, member: &(impl Fn(u32) + Sync)) {
-    if threads <= 1 {
-        member(first);
-        return;
-    }
-    rayon::join(|| member(first), || team(first + 1, threads - 1, member));
 }
 
 /// Runs `each` over the slots `lo..hi` of one colour's `segments`, split in halves across

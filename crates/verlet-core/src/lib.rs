@@ -58,6 +58,8 @@ pub mod damping;
 pub mod error;
 pub mod integrate;
 pub mod math;
+#[cfg(feature = "parallel")]
+pub mod parallel;
 pub mod points;
 pub mod stage;
 

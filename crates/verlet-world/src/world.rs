@@ -758,18 +758,13 @@ impl World {
 #[cfg(feature = "parallel")]
 fn stay_at_hand(done: &std::sync::atomic::AtomicBool, helpers: u32) {
     use std::sync::atomic::Ordering;
-    let help = || {
+    verlet_core::parallel::team(helpers, &|_| {
         while !done.load(Ordering::Acquire) {
             if rayon::yield_now() != Some(rayon::Yield::Executed) {
                 std::hint::spin_loop();
             }
         }
-    };
-    if helpers > 1 {
-        rayon::join(help, || stay_at_hand(done, helpers - 1));
-    } else if helpers == 1 {
-        help();
-    }
+    });
 }
 
 /// Integration's first half, across threads when the world has them.
