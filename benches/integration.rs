@@ -91,6 +91,12 @@ fn summary() {
                 substep(&mut p, h);
             }
         });
+        let flushed = median(21, inner, || {
+            for _ in 0..8 {
+                integrate::predict(&mut p, h, h, vec2(0.0, -9.81), Damping::SEED);
+                integrate::commit_flush(&mut p, h);
+            }
+        });
         let mut w = only_points(n, 1);
         let world = median(21, inner, || w.step(1.0 / 60.0).unwrap());
         let two = rayon::ThreadPoolBuilder::new()
@@ -107,6 +113,11 @@ fn summary() {
             100.0 * (world.as_secs_f64() / bare.as_secs_f64() - 1.0),
             ns(par),
             bare.as_secs_f64() / par.as_secs_f64()
+        );
+        println!(
+            "{:>9}         with the flush of every commit (commit_flush): {:+.1} %",
+            "",
+            100.0 * (flushed.as_secs_f64() / bare.as_secs_f64() - 1.0)
         );
     }
     println!(

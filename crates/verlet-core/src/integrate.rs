@@ -22,7 +22,10 @@
 //! Pinned points (inverse mass 0) get no gravity, force or damping: they move by their own
 //! velocity, so a pinned point with a velocity is a kinematic anchor.
 //!
-//! Both loops are branch-free over contiguous slices and vectorise.
+//! Both loops run over contiguous slices and vectorise, compiled a second time for AVX2,
+//! which is picked at run time where the CPU has it (the same operations in wider lanes,
+//! so the same bits). Prediction is branch-free; the commit checks each block of points for
+//! a non-finite sum first, and only a block with one goes point by point.
 
 use crate::damping::Damping;
 use crate::math::Vec2;
@@ -57,6 +60,26 @@ pub fn predict_parallel<S: PointStorage + ?Sized>(
 }
 
 fn predict_slices(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, damping: Damping) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2.
+        return unsafe { predict_avx2(s, h, h_prev, gravity, damping) };
+    }
+    predict_loop(s, h, h_prev, gravity, damping)
+}
+
+/// [`predict_loop`] compiled for AVX2: the same operations in 8 lanes, so the same bits.
+///
+/// # Safety
+/// The CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn predict_avx2(s: PointSlicesMut<'_>, h: f32, h_prev: f32, g: Vec2, damping: Damping) {
+    predict_loop(s, h, h_prev, g, damping)
+}
+
+#[inline(always)]
+fn predict_loop(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, damping: Damping) {
     let n = s.len();
     let PointSlicesMut {
         vx,
@@ -143,6 +166,32 @@ fn commit_in_parts<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32, threads: u3
 }
 
 fn commit_slices<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2.
+        return unsafe { commit_avx2::<FLUSH>(s, h) };
+    }
+    commit_loop::<FLUSH>(s, h)
+}
+
+/// [`commit_loop`] compiled for AVX2: the same operations in 8 lanes, so the same bits.
+///
+/// # Safety
+/// The CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn commit_avx2<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize {
+    commit_loop::<FLUSH>(s, h)
+}
+
+/// The commit in blocks of [`COMMIT_BLOCK`] points. A block whose sums are all finite, as
+/// every block of a sane scene is, goes through a loop without a branch or a select on a
+/// stored value, which vectorises with plain stores. (A select between the new value and
+/// the old one becomes a masked store, and on the AMD EPYC of docs/PERFORMANCE.md that
+/// loop was slower than the scalar one.) A block with a non-finite sum goes point by point
+/// and keeps the old position of each such point.
+#[inline(always)]
+fn commit_loop<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize {
     let n = s.len();
     let PointSlicesMut {
         x,
@@ -153,22 +202,54 @@ fn commit_slices<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize {
         ry,
         ..
     } = s;
-    let (x, y, vx, vy) = (&mut x[..n], &mut y[..n], &mut vx[..n], &mut vy[..n]);
-    let (rx, ry) = (&mut rx[..n], &mut ry[..n]);
+    let blocks = x[..n]
+        .chunks_mut(COMMIT_BLOCK)
+        .zip(y[..n].chunks_mut(COMMIT_BLOCK))
+        .zip(vx[..n].chunks_mut(COMMIT_BLOCK))
+        .zip(vy[..n].chunks_mut(COMMIT_BLOCK))
+        .zip(rx[..n].chunks_mut(COMMIT_BLOCK))
+        .zip(ry[..n].chunks_mut(COMMIT_BLOCK));
     let mut repaired = 0;
+    for (((((x, y), vx), vy), rx), ry) in blocks {
+        // x + d is finite exactly when the two-sum's sum and error both are.
+        let bad: u32 = (x.iter().zip(vx.iter()))
+            .zip(y.iter().zip(vy.iter()))
+            .map(|((&x, &dx), (&y, &dy))| u32::from(!((x + dx).is_finite() & (y + dy).is_finite())))
+            .sum();
+        if bad == 0 {
+            commit_block::<FLUSH>([x, y, vx, vy, rx, ry], h);
+        } else {
+            repaired += repair_block::<FLUSH>([x, y, vx, vy, rx, ry], h);
+        }
+    }
+    repaired
+}
+
+/// Points per block of [`commit_loop`].
+const COMMIT_BLOCK: usize = 128;
+
+/// Commits a block whose sums are all finite.
+#[inline(always)]
+fn commit_block<const FLUSH: bool>([x, y, vx, vy, rx, ry]: [&mut [f32]; 6], h: f32) {
+    let n = x.len();
+    let (y, vx, vy) = (&mut y[..n], &mut vx[..n], &mut vy[..n]);
+    let (rx, ry) = (&mut rx[..n], &mut ry[..n]);
     for i in 0..n {
-        let (nx, ex) = two_sum(x[i], vx[i]);
-        let (ny, ey) = two_sum(y[i], vy[i]);
-        if nx.is_finite() && ny.is_finite() && ex.is_finite() && ey.is_finite() {
-            // Divide, not multiply by 1 / h: h * fl(1 / h) is not 1, and the round trip
-            // v -> v h -> v would then drift by the same factor every substep.
-            let f = |v: f32| if FLUSH && v.abs() < TINY { 0.0 } else { v };
-            vx[i] = f((vx[i] - rx[i]) / h);
-            vy[i] = f((vy[i] - ry[i]) / h);
-            x[i] = f(nx);
-            y[i] = f(ny);
-            rx[i] = f(ex);
-            ry[i] = f(ey);
+        let (c, _) = committed::<FLUSH>([x[i], y[i]], [vx[i], vy[i]], [rx[i], ry[i]], h);
+        [x[i], y[i], vx[i], vy[i], rx[i], ry[i]] = c;
+    }
+}
+
+/// Commits a block with a non-finite sum: such a point keeps its position and residual and
+/// comes to rest; the others commit as in [`commit_block`]. Returns how many were kept.
+#[cold]
+#[inline(never)]
+fn repair_block<const FLUSH: bool>([x, y, vx, vy, rx, ry]: [&mut [f32]; 6], h: f32) -> usize {
+    let mut repaired = 0;
+    for i in 0..x.len() {
+        let (c, ok) = committed::<FLUSH>([x[i], y[i]], [vx[i], vy[i]], [rx[i], ry[i]], h);
+        if ok {
+            [x[i], y[i], vx[i], vy[i], rx[i], ry[i]] = c;
         } else {
             vx[i] = 0.0;
             vy[i] = 0.0;
@@ -176,6 +257,27 @@ fn commit_slices<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize {
         }
     }
     repaired
+}
+
+/// One point's commit from its position `p`, displacement `d` and the residual `r` that
+/// prediction folded in: the new position, velocity and residual (x, y, vx, vy, rx, ry),
+/// and whether the sums are finite.
+#[inline(always)]
+fn committed<const FLUSH: bool>(p: [f32; 2], d: [f32; 2], r: [f32; 2], h: f32) -> ([f32; 6], bool) {
+    let (nx, ex) = two_sum(p[0], d[0]);
+    let (ny, ey) = two_sum(p[1], d[1]);
+    let ok = nx.is_finite() & ny.is_finite() & ex.is_finite() & ey.is_finite();
+    let f = flush::<FLUSH>;
+    // Divide, not multiply by 1 / h: h * fl(1 / h) is not 1, and the round trip
+    // v -> v h -> v would then drift by the same factor every substep.
+    let v = [(d[0] - r[0]) / h, (d[1] - r[1]) / h];
+    ([f(nx), f(ny), f(v[0]), f(v[1]), f(ex), f(ey)], ok)
+}
+
+/// With `FLUSH`, `v` if it is at least [`TINY`] in magnitude and 0 if not; without, `v`.
+#[inline(always)]
+fn flush<const FLUSH: bool>(v: f32) -> f32 {
+    if FLUSH && v.abs() < TINY { 0.0 } else { v }
 }
 
 /// Below this many points per thread, integration stays on one thread: the fork and join
@@ -290,6 +392,72 @@ mod tests {
         assert_eq!(commit(&mut p, 0.01), 1);
         assert_eq!(p.position(0), Some(vec2(3.0, 4.0)));
         assert_eq!(p.velocity(0), Some(Vec2::zeros()));
+    }
+
+    /// 300 points in varied states, some of them tiny enough to flush.
+    fn varied() -> Points {
+        let mut p = Points::new();
+        for i in 0..300 {
+            let t = i as f32;
+            let scale = if i % 5 == 0 { 1e-20 } else { 1.0 };
+            let point = Point::new(vec2(t.sin() * 7.0 * scale, t.cos() * 3.0))
+                .with_velocity(vec2((t * 0.37).cos() * scale, (t * 0.11).sin()));
+            p.add(if i % 9 == 0 { point.pinned() } else { point })
+                .unwrap();
+        }
+        predict(&mut p, 0.01, 0.01, vec2(0.5, -9.81), Damping::SEED);
+        p
+    }
+
+    fn bits(p: &Points) -> Vec<u32> {
+        let s = p.slices();
+        [s.x, s.y, s.vx, s.vy, s.rx, s.ry]
+            .iter()
+            .flat_map(|v| v.iter().map(|x| x.to_bits()))
+            .collect()
+    }
+
+    #[test]
+    fn a_non_finite_point_leaves_the_rest_of_its_block_committed_as_usual() {
+        for bad in [0, 77, 127, 128, 299] {
+            let (mut clean, mut poisoned) = (varied(), varied());
+            poisoned.slices_mut().vy[bad] = f32::INFINITY;
+            let before = poisoned.position(bad).unwrap();
+            commit(&mut clean, 0.01);
+            assert_eq!(commit(&mut poisoned, 0.01), 1);
+            assert_eq!(poisoned.position(bad), Some(before));
+            assert_eq!(poisoned.velocity(bad), Some(Vec2::zeros()));
+            // Every other point as in the clean commit.
+            let (c, q) = (clean.slices(), poisoned.slices());
+            for i in (0..300).filter(|&i| i != bad) {
+                for (u, v) in [(c.x, q.x), (c.y, q.y), (c.vx, q.vx), (c.vy, q.vy)] {
+                    assert_eq!(u[i].to_bits(), v[i].to_bits(), "point {i}, bad {bad}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_point_by_point_commit_gives_the_block_commits_bits() {
+        for flush in [false, true] {
+            let (mut blocks, mut one_by_one) = (varied(), varied());
+            let repaired = if flush {
+                commit_flush(&mut blocks, 0.01)
+            } else {
+                commit(&mut blocks, 0.01)
+            };
+            assert_eq!(repaired, 0);
+            let s = one_by_one.slices_mut();
+            let slices = [s.x, s.y, s.vx, s.vy, s.rx, s.ry];
+            if flush {
+                repair_block::<true>(slices, 0.01);
+            } else {
+                repair_block::<false>(slices, 0.01);
+            }
+            assert_eq!(bits(&blocks), bits(&one_by_one), "flush {flush}");
+            // Point 45 is pinned and near the origin: the flush takes its x to zero.
+            assert_eq!(blocks.position(45).unwrap().x == 0.0, flush);
+        }
     }
 }
 
