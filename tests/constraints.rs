@@ -96,6 +96,34 @@ fn a_hanging_mass_reads_its_weight_as_tension() {
 }
 
 #[test]
+fn force_output_changes_no_bit_of_the_motion() {
+    // A coloured XPBD cloth of compliant links (whose multipliers every projection reads)
+    // beside one of rigid links (whose multipliers only force output keeps), stepped with
+    // force output on and off: reporting forces must not move a point by one bit.
+    let run = |forces: bool| {
+        let mut w = world(8, 2);
+        let links = w
+            .add_stage(DistanceConstraints::new(Projection::Xpbd).with_forces(forces))
+            .unwrap();
+        w.edit_stage(links, |d, _| d.set_solver(LinkSolver::Coloured))
+            .unwrap();
+        for (x, compliance) in [(0.0, 1e-4), (2.0, 0.0)] {
+            let mut spec = ClothSpec::new(vec2(x, 0.0), 24, 16);
+            spec.link = Link::rigid().with_compliance(compliance);
+            spec.shear = true;
+            scene::cloth(&mut w, links, &spec).unwrap();
+        }
+        for _ in 0..60 {
+            w.step(1.0 / 60.0).unwrap();
+        }
+        let p = w.points().positions();
+        p.flat_map(|p| [p.x.to_bits(), p.y.to_bits()])
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(true), run(false));
+}
+
+#[test]
 fn a_compliant_link_stretches_by_weight_times_compliance() {
     // Hooke's law through XPBD: compliance 1e-3 m/N under 2 kg: 19.62 N -> 19.62 mm.
     let mut w = world(8, 4);

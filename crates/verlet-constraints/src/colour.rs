@@ -25,9 +25,12 @@
 //! runs: as one instruction where the CPU has FMA (x86-64 with AVX2, every aarch64), in
 //! software elsewhere (slower, the same result).
 //!
-//! A set too large for the last-level cache is swept in the order of a frontier moving
-//! through the points (`frontier`), so that each colour finds its points still cached
-//! from the colour before; the result is the colour-by-colour one, bit for bit.
+//! Each slot's start offset `start(b) - start(a)` is formed once a substep, by the
+//! substep's first sweep, a chunk of slots at a time just before the chunk is projected,
+//! so the offsets are still cached when the projection reads them (`owed_chunk`). A set
+//! too large for the last-level cache is swept in the order of a frontier moving through
+//! the points (`frontier`), so that each colour finds its points still cached from the
+//! colour before; the result is the colour-by-colour one, bit for bit.
 //!
 //! Large colours are shared by a team of threads (rayon) that claim chunks of a colour and
 //! meet at a barrier before the next (`team_sweep`). Each thread writes only points of
@@ -138,8 +141,8 @@ pub(crate) struct ColourLayout {
     /// One past the largest point index.
     pub extent: u32,
     /// Whether this substep's start offsets and zeroed multipliers are owed to the first
-    /// sweep: a frontier sweep forms them slot by slot as it reaches them, while the
-    /// starts are in the cache, instead of in a pass of their own.
+    /// sweep, which forms them a chunk at a time as it reaches them, while the starts are
+    /// in the cache, instead of in a pass of their own.
     pub owed: bool,
 }
 
@@ -305,43 +308,41 @@ impl ColourLayout {
             .sum()
     }
 
-    /// Once per substep: every slot's start offset `start(b) - start(a)` (the starts stay put
-    /// for the whole substep, so the iterations read one pair of floats instead of four),
-    /// the multipliers back to zero, and for SHAKE the start-of-substep unit gradient. For a
-    /// set the frontier sweeps, the offsets and multipliers are left to the first sweep.
-    pub fn begin_substep(&mut self, points: &mut PointsMut<'_>, shake: bool, threads: u32) {
+    /// Once per substep: for SHAKE, the start-of-substep unit gradients; and every slot's
+    /// start offset `start(b) - start(a)` (the starts stay put for the whole substep, so
+    /// the iterations read one pair of floats instead of four) and the multipliers back to
+    /// zero are owed to the substep's first sweep, which forms them a chunk at a time just
+    /// before it projects the chunk, while the chunk's starts and offsets are in the cache,
+    /// instead of in a pass over the whole set of its own.
+    pub fn begin_substep(&mut self, points: &mut PointsMut<'_>, shake: bool) {
         self.owed = true;
-        if !self.frontier_worth_it() {
-            self.settle(points, threads);
-        }
         if shake {
             self.start_gradients(points);
         }
     }
 
-    /// Forms the start offsets and zeroes the multipliers now, if they are owed.
-    fn settle(&mut self, points: &mut PointsMut<'_>, threads: u32) {
+    /// Forms the start offsets and zeroes the multipliers now, if they are owed: the
+    /// reference the sweeps that form them as they go are tested against.
+    #[cfg(test)]
+    fn settle(&mut self, points: &mut PointsMut<'_>, forces: bool) {
         if !std::mem::take(&mut self.owed) {
             return;
         }
         let p = points.parts();
-        let ends = [&self.a[..], &self.b[..]];
         let out = Offsets {
             s0: [self.s0x.as_mut_ptr(), self.s0y.as_mut_ptr()],
             lambda: self.lambda.as_mut_ptr(),
         };
-        let starts = [p.start_x, p.start_y];
-        // SAFETY: `out` points at this layout's own arrays, one slot per constraint, and
-        // the split hands disjoint slots to each thread.
+        let (ends, starts) = ([&self.a[..], &self.b[..]], [p.start_x, p.start_y]);
+        // SAFETY: `out` points at this layout's own arrays, one slot per constraint.
         unsafe {
-            start_offsets(
+            offsets_of(
                 &self.segments,
                 ends,
                 starts,
                 &out,
-                0,
-                self.a.len() as u32,
-                threads,
+                (0, self.a.len() as u32),
+                forces,
             )
         }
     }
@@ -385,9 +386,6 @@ impl ColourLayout {
             Order::Frontier(step) => Some(step),
             _ => None,
         };
-        if step.is_none() {
-            self.settle(points, threads);
-        }
         let owed = std::mem::take(&mut self.owed);
         let p = points.parts();
         let raw = Raw {
@@ -423,9 +421,8 @@ impl ColourLayout {
                     kernel,
                     &params,
                     &raw,
-                    &self.batches,
-                    &self.segments,
-                    threads,
+                    (&self.batches, &self.segments),
+                    (threads, owed),
                 )
             };
             return;
@@ -433,8 +430,17 @@ impl ColourLayout {
         for batch in &self.batches {
             let segments =
                 &self.segments[batch.segments.start as usize..batch.segments.end as usize];
-            // SAFETY: one thread; every index was validated against the point count.
-            unsafe { kernel.segments(&params, &raw, segments, batch.slots.start, batch.slots.end) }
+            let (lo, hi) = (batch.slots.start, batch.slots.end);
+            if !owed {
+                // SAFETY: one thread; every index was validated against the point count.
+                unsafe { kernel.segments(&params, &raw, segments, lo, hi) };
+                continue;
+            }
+            for from in (lo..hi).step_by(CHUNK as usize) {
+                let to = hi.min(from + CHUNK);
+                // SAFETY: as above.
+                unsafe { owed_chunk(kernel, &params, &raw, segments, (from, to)) };
+            }
         }
     }
 }
@@ -522,13 +528,10 @@ unsafe fn colour_share(
         // SAFETY: passed on from the caller; each share has slots of its own.
         unsafe {
             if owed {
-                let out = Offsets {
-                    s0: raw.s0,
-                    lambda: raw.lambda,
-                };
-                offsets_of(segs, [p.a, p.b], p.starts, &out, from, to);
+                owed_chunk(kernel, p, raw, segs, (from, to))
+            } else {
+                kernel.segments(p, raw, segs, from, to)
             }
-            kernel.segments(p, raw, segs, from, to)
         }
     };
     if parallel_worth_it((hi - lo) as usize, threads) {
@@ -549,35 +552,28 @@ struct Offsets {
 // `colour_share`).
 unsafe impl Sync for Offsets {}
 
-/// Forms the start offsets of slots `lo..hi` and zeroes their multipliers, in halves
-/// across `threads` threads for a large set.
+/// Forms the start offsets of slots `lo..hi` of `segments` and zeroes their multipliers
+/// ([`offsets_of`]), then projects them: a substep's first sweep, in chunks small enough
+/// that the projection finds the offsets, and the starts they were formed from, cached.
 ///
 /// # Safety
-/// `out` has a slot for every constraint of `ends`, and nothing else touches slots
-/// `lo..hi` meanwhile.
-unsafe fn start_offsets(
+/// As [`Kernel::segments`].
+unsafe fn owed_chunk(
+    kernel: Kernel,
+    p: &Params<'_>,
+    raw: &Raw,
     segments: &[Segment],
-    ends: [&[u32]; 2],
-    starts: [&[f32]; 2],
-    out: &Offsets,
-    lo: u32,
-    hi: u32,
-    threads: u32,
+    (lo, hi): (u32, u32),
 ) {
-    #[cfg(feature = "parallel")]
-    if threads > 1 && (hi - lo) as usize >= 2 * PARALLEL_MIN {
-        let mid = lo + (hi - lo) / 2;
-        let half = threads / 2;
-        // SAFETY: the halves have slots of their own.
-        rayon::join(
-            || unsafe { start_offsets(segments, ends, starts, out, lo, mid, half) },
-            || unsafe { start_offsets(segments, ends, starts, out, mid, hi, threads - half) },
-        );
-        return;
+    let out = Offsets {
+        s0: raw.s0,
+        lambda: raw.lambda,
+    };
+    // SAFETY: passed on from the caller, who owns slots `lo..hi` and their points.
+    unsafe {
+        offsets_of(segments, [p.a, p.b], p.starts, &out, (lo, hi), p.forces);
+        kernel.segments(p, raw, segments, lo, hi)
     }
-    let _ = threads;
-    // SAFETY: passed on from the caller.
-    unsafe { offsets_of(segments, ends, starts, out, lo, hi) }
 }
 
 /// The segments that overlap slots `lo..hi`, each with the first slot and the number of
@@ -598,18 +594,20 @@ fn clipped(
 }
 
 /// Forms `start(b) - start(a)` for the slots `lo..hi` of `segments` and zeroes their
-/// multipliers. A run's offsets are a difference of two contiguous stretches of starts,
-/// which the compiler vectorises; only gathered slots go through their indices.
+/// multipliers, but for rigid runs of a set without force output, whose multipliers no
+/// projection reads or writes. A run's offsets are a difference of two contiguous stretches
+/// of starts, which the compiler vectorises; only gathered slots go through their indices.
 ///
 /// # Safety
-/// As [`start_offsets`].
+/// `out` has a slot for every constraint of `ends`, and nothing else touches slots
+/// `lo..hi` meanwhile.
 unsafe fn offsets_of(
     segments: &[Segment],
     [a, b]: [&[u32]; 2],
     [sx, sy]: [&[f32]; 2],
     out: &Offsets,
-    lo: u32,
-    hi: u32,
+    (lo, hi): (u32, u32),
+    forces: bool,
 ) {
     for (seg, t, n) in clipped(segments, lo, hi) {
         let end = t + n;
@@ -636,7 +634,9 @@ unsafe fn offsets_of(
                 oy[k] = sy[j] - sy[i];
             }
         }
-        lambda.fill(0.0);
+        if forces || !seg.rigid {
+            lambda.fill(0.0);
+        }
     }
 }
 
@@ -650,8 +650,8 @@ fn parallel_worth_it(_: usize, _: u32) -> bool {
     false
 }
 
-/// Slots a member of a [`team_sweep`] claims at a time.
-#[cfg(feature = "parallel")]
+/// Slots a member of a [`team_sweep`] claims at a time, and the slots a substep's first
+/// sweep forms the start offsets of before it projects them ([`owed_chunk`]).
 const CHUNK: u32 = 4096;
 
 /// Into how many chunks [`team_sweep`] cuts `batch`: one for a colour too small to share
@@ -675,6 +675,7 @@ fn chunks(batch: &Batch, threads: u32) -> u32 {
 /// of the points, and of its cache, from colour to colour. A member that starts late joins
 /// in at the current colour; one that never starts costs nothing, the others do its share.
 /// Who does which chunk cannot change a bit: the chunks of one colour touch disjoint points.
+/// With `owed`, each chunk's start offsets are formed just before it is projected.
 ///
 /// # Safety
 /// As [`Kernel::segments`].
@@ -683,9 +684,8 @@ unsafe fn team_sweep(
     kernel: Kernel,
     p: &Params<'_>,
     raw: &Raw,
-    batches: &[Batch],
-    segments: &[Segment],
-    threads: u32,
+    (batches, segments): (&[Batch], &[Segment]),
+    (threads, owed): (u32, bool),
 ) {
     use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
     // Per batch (at most 64 colours and the overflow batch): chunks claimed from the front
@@ -711,7 +711,13 @@ unsafe fn team_sweep(
                 };
                 // SAFETY: the caller's contract; a chunk is claimed by one member, and the
                 // chunks of one colour touch disjoint points and slots.
-                unsafe { kernel.segments(p, raw, segs, from, to) };
+                unsafe {
+                    if owed {
+                        owed_chunk(kernel, p, raw, segs, (from, to))
+                    } else {
+                        kernel.segments(p, raw, segs, from, to)
+                    }
+                }
                 finished[c].fetch_add(1, Ordering::Release);
             }
         }
@@ -773,7 +779,7 @@ struct Raw {
     dx: *mut f32,
     dy: *mut f32,
     lambda: *mut f32,
-    /// The start offsets, written only by the substep's first frontier sweep.
+    /// The start offsets, written only by the substep's first sweep.
     s0: [*mut f32; 2],
 }
 
@@ -1432,7 +1438,7 @@ mod tests {
         let run = |kernel: Kernel, forces: bool| {
             let (mut p, mut l) = (points.clone(), layout.clone());
             let mut view = PointsMut::from_slices(p.slices_mut());
-            l.begin_substep(&mut view, kernel.mode == SHAKE, 1);
+            l.begin_substep(&mut view, kernel.mode == SHAKE);
             for _ in 0..3 {
                 l.sweep_with(kernel, &mut view, 3600.0, 1, forces, Order::Auto);
             }
@@ -1525,40 +1531,44 @@ mod tests {
                 Default::default(),
             );
             let kernel = Kernel::pick(Projection::Xpbd);
-            let run = |step: Option<u32>, owed: bool| {
+            let run = |step: Option<u32>, owed: bool, forces: bool| {
                 let (mut p, mut l) = (points.clone(), layout.clone());
                 let mut view = PointsMut::from_slices(p.slices_mut());
-                l.begin_substep(&mut view, false, 1);
                 if owed {
-                    // As for a set the frontier sweeps: the first sweep forms the offsets
-                    // and zeroes the multipliers, over whatever the last substep left.
+                    // Whatever the last substep left.
                     l.s0x.fill(f32::NAN);
                     l.s0y.fill(f32::NAN);
                     l.lambda.fill(1.0);
-                    l.owed = true;
+                }
+                l.begin_substep(&mut view, false);
+                if !owed {
+                    // The reference: a fresh layout, its offsets formed in a pass of their
+                    // own.
+                    l.settle(&mut view, forces);
                 }
                 for _ in 0..4 {
                     let order = step.map_or(Order::Colours, Order::Frontier);
-                    l.sweep_with(kernel, &mut view, 3600.0, 1, true, order);
+                    l.sweep_with(kernel, &mut view, 3600.0, 1, forces, order);
                 }
                 let s = p.slices();
                 let mut bits: Vec<u32> = s.vx.iter().chain(s.vy).map(|v| v.to_bits()).collect();
-                bits.extend(l.lambda.iter().map(|v| v.to_bits()));
+                if forces {
+                    bits.extend(l.lambda.iter().map(|v| v.to_bits()));
+                }
                 bits
             };
-            let plain = run(None, false);
-            assert_eq!(
-                run(None, true),
-                plain,
-                "scrambled {scrambled}, settled when owed"
-            );
-            for step in [1, 7, 64, 1000, 1 << 20] {
-                for owed in [false, true] {
-                    let frontier = run(Some(step), owed);
-                    assert_eq!(
-                        frontier, plain,
-                        "scrambled {scrambled}, step {step}, owed {owed}"
-                    );
+            for forces in [true, false] {
+                let plain = run(None, false, forces);
+                let owed = run(None, true, forces);
+                assert_eq!(owed, plain, "scrambled {scrambled}, forces {forces}, owed");
+                for step in [1, 7, 64, 1000, 1 << 20] {
+                    for owed in [false, true] {
+                        let frontier = run(Some(step), owed, forces);
+                        assert_eq!(
+                            frontier, plain,
+                            "scrambled {scrambled}, forces {forces}, step {step}, owed {owed}"
+                        );
+                    }
                 }
             }
         }

@@ -842,7 +842,7 @@ impl Stage for DistanceConstraints {
                 self.colours_dirty = false;
             }
             let shake = self.projection == Projection::Shake;
-            self.colours.begin_substep(points, shake, ctx.threads);
+            self.colours.begin_substep(points, shake);
             return;
         }
         self.lambda.fill(0.0);
