@@ -28,15 +28,32 @@ fn points(n: usize) -> Points {
     p
 }
 
-/// One substep of integration: predict, then commit.
+const G: Vec2 = Vec2::new(0.0, -9.81);
+
+/// One substep of integration in a steady run of them: a commit and the next prediction,
+/// together, as a world with no velocity work does them.
 fn substep(p: &mut Points, h: f32) {
-    integrate::predict(p, h, h, vec2(0.0, -9.81), Damping::SEED);
-    integrate::commit(p, h);
+    integrate::commit_predict(p, h, h, G, Damping::SEED);
 }
 
 fn substep_parallel(p: &mut Points, h: f32, threads: u32) {
-    integrate::predict_parallel(p, h, h, vec2(0.0, -9.81), Damping::SEED, threads);
-    integrate::commit_parallel(p, h, threads);
+    integrate::commit_predict_parallel(p, h, h, G, Damping::SEED, threads);
+}
+
+/// One substep as two passes: predict, then commit.
+fn substep_apart(p: &mut Points, h: f32) {
+    integrate::predict(p, h, h, G, Damping::SEED);
+    integrate::commit(p, h);
+}
+
+/// Bare integration of a step of 8 substeps: predict, commit and predict together 7 times,
+/// commit.
+fn step(p: &mut Points, h: f32) {
+    integrate::predict(p, h, h, G, Damping::SEED);
+    for _ in 0..7 {
+        substep(p, h);
+    }
+    integrate::commit(p, h);
 }
 
 fn only_points(n: usize, threads: u32) -> World {
@@ -86,14 +103,15 @@ fn summary() {
     for n in [1_000usize, 100_000, 1_000_000] {
         let inner = (1_000_000 / n).clamp(2, 400);
         let mut p = points(n);
-        let bare = median(21, inner, || {
+        let bare = median(21, inner, || step(&mut p, h));
+        let apart = median(21, inner, || {
             for _ in 0..8 {
-                substep(&mut p, h);
+                substep_apart(&mut p, h);
             }
         });
         let flushed = median(21, inner, || {
             for _ in 0..8 {
-                integrate::predict(&mut p, h, h, vec2(0.0, -9.81), Damping::SEED);
+                integrate::predict(&mut p, h, h, G, Damping::SEED);
                 integrate::commit_flush(&mut p, h);
             }
         });
@@ -115,9 +133,11 @@ fn summary() {
             bare.as_secs_f64() / par.as_secs_f64()
         );
         println!(
-            "{:>9}         with the flush of every commit (commit_flush): {:+.1} %",
+            "{:>9}         predict and commit in passes of their own: {:.3} ({:+.1} %); and with the flush in every commit (commit_flush): {:+.1} % over that",
             "",
-            100.0 * (flushed.as_secs_f64() / bare.as_secs_f64() - 1.0)
+            ns(apart),
+            100.0 * (apart.as_secs_f64() / bare.as_secs_f64() - 1.0),
+            100.0 * (flushed.as_secs_f64() / apart.as_secs_f64() - 1.0)
         );
     }
     println!(

@@ -363,6 +363,69 @@ fn the_same_inputs_give_bit_identical_results() {
     assert!(a.stats().stages.iter().all(|s| s.max_error.is_some()));
 }
 
+/// A stage with velocity work that does nothing: beside it, a world commits each substep
+/// and predicts the next in separate passes.
+struct Idle;
+
+impl Stage for Idle {
+    fn name(&self) -> &str {
+        "idle"
+    }
+    fn has_work(&self) -> bool {
+        true
+    }
+    fn validate(&self, _: usize) -> Result<(), CoreError> {
+        Ok(())
+    }
+    fn solve(&mut self, _: &mut PointsMut<'_>, _: &StepContext) {}
+    fn end_substep(&mut self, _: &mut VelocitiesMut<'_>, _: &StepContext) {}
+}
+
+#[test]
+fn committing_and_predicting_together_changes_no_bit() {
+    // A damped rope, blob and cloth (more points than one block of the commit), pushed
+    // now and then, at varying frame times; without contacts no stage has velocity work,
+    // so the world commits and predicts together unless `Idle` is there.
+    let run = |separately: bool| {
+        let mut w = World::new(WorldConfig {
+            damping: Damping::from_rate(0.7).unwrap(),
+            ..Default::default()
+        })
+        .unwrap();
+        let links = w
+            .add_stage(DistanceConstraints::new(Projection::Xpbd))
+            .unwrap();
+        let areas = w.add_stage(AreaConstraints::new(Projection::Xpbd)).unwrap();
+        scene::rope(
+            &mut w,
+            links,
+            &RopeSpec::new(vec2(-2.0, 2.0), vec2(0.0, 2.0), 16),
+        )
+        .unwrap();
+        scene::blob(
+            &mut w,
+            links,
+            areas,
+            &BlobSpec::new(vec2(1.0, 1.0), 0.3, 20),
+        )
+        .unwrap();
+        scene::cloth(&mut w, links, &ClothSpec::new(vec2(3.0, 2.0), 24, 16)).unwrap();
+        if separately {
+            w.add_stage(Idle).unwrap();
+        }
+        let n = w.points().len();
+        for k in 0..120 {
+            if k % 7 == 0 {
+                w.apply_force(k % n, vec2(3.0, 1.0)).unwrap();
+            }
+            let dt = if k % 3 == 0 { 1.0 / 60.0 } else { 1.0 / 90.0 };
+            w.step(dt).unwrap();
+        }
+        bits(&w)
+    };
+    assert_eq!(run(false), run(true));
+}
+
 /// A blob dropped onto the ground (with friction), damped, with sleeping on.
 fn sleepy_blob() -> (World, std::ops::Range<usize>) {
     let mut w = World::new(WorldConfig {

@@ -136,6 +136,10 @@ impl Stage for CircleRails {
         !self.is_empty()
     }
 
+    fn has_velocity_work(&self) -> bool {
+        false
+    }
+
     fn validate(&self, point_count: usize) -> Result<(), CoreError> {
         verlet_core::check_indices(
             "circle rails",

@@ -822,6 +822,10 @@ impl Stage for DistanceConstraints {
         !self.is_empty()
     }
 
+    fn has_velocity_work(&self) -> bool {
+        false
+    }
+
     fn validate(&self, point_count: usize) -> Result<(), CoreError> {
         let all = self.a.iter().chain(&self.b).map(|&i| i as usize);
         verlet_core::check_indices("distance constraints", all, point_count)

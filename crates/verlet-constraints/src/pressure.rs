@@ -320,6 +320,10 @@ impl Stage for AreaConstraints {
         !self.is_empty()
     }
 
+    fn has_velocity_work(&self) -> bool {
+        false
+    }
+
     fn validate(&self, point_count: usize) -> Result<(), CoreError> {
         verlet_core::check_indices(
             "area constraints",

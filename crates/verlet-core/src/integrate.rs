@@ -9,6 +9,10 @@
 //! 2. [`commit`]: `x <- x + d` and `v <- d / h`, the rounding of the sum carried to the
 //!    next substep (see [`crate::points`]).
 //!
+//! Where nothing reads the committed velocities before the next prediction, the world
+//! does both with [`commit_predict`], a block of points at a time: the same bits, with one
+//! trip through memory instead of two.
+//!
 //! Now and then (`verlet_world::FLUSH_EVERY`) the world commits with [`commit_flush`],
 //! which also sets positions, velocities and residuals below 2^-60 to zero.
 //!
@@ -60,12 +64,13 @@ pub fn predict_parallel<S: PointStorage + ?Sized>(
 }
 
 fn predict_slices(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, damping: Damping) {
+    let kick = Kick::new(h, h_prev, gravity, damping);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
-        return unsafe { predict_avx2(s, h, h_prev, gravity, damping) };
+        return unsafe { predict_avx2(s, &kick) };
     }
-    predict_loop(s, h, h_prev, gravity, damping)
+    predict_loop(s, &kick)
 }
 
 /// [`predict_loop`] compiled for AVX2: the same operations in 8 lanes, so the same bits.
@@ -74,12 +79,12 @@ fn predict_slices(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, dam
 /// The CPU has AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn predict_avx2(s: PointSlicesMut<'_>, h: f32, h_prev: f32, g: Vec2, damping: Damping) {
-    predict_loop(s, h, h_prev, g, damping)
+unsafe fn predict_avx2(s: PointSlicesMut<'_>, kick: &Kick) {
+    predict_loop(s, kick)
 }
 
 #[inline(always)]
-fn predict_loop(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, damping: Damping) {
+fn predict_loop(s: PointSlicesMut<'_>, kick: &Kick) {
     let n = s.len();
     let PointSlicesMut {
         vx,
@@ -91,20 +96,51 @@ fn predict_loop(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, dampi
         ry,
         ..
     } = s;
-    let h_avg = 0.5 * (h + h_prev);
-    let decay = damping.factor(h_avg);
-    let (gx, gy) = (gravity.x * h_avg, gravity.y * h_avg);
+    let Kick { h, h_avg, decay, g } = *kick;
     let (vx, vy) = (&mut vx[..n], &mut vy[..n]);
     let (w, fx, fy, rx, ry) = (&inv_mass[..n], &fx[..n], &fy[..n], &rx[..n], &ry[..n]);
     for i in 0..n {
         // live = 1 for a dynamic point, 0 for a pinned one, without a branch.
         let live = if w[i] > 0.0 { 1.0 } else { 0.0 };
         let keep = 1.0 + live * (decay - 1.0);
-        let kx = live * gx + fx[i] * w[i] * h_avg;
-        let ky = live * gy + fy[i] * w[i] * h_avg;
+        let kx = live * g[0] + fx[i] * w[i] * h_avg;
+        let ky = live * g[1] + fy[i] * w[i] * h_avg;
         // The last commit's rounding residual rides along in the displacement.
         vx[i] = (vx[i] * keep + kx) * h + rx[i];
         vy[i] = (vy[i] * keep + ky) * h + ry[i];
+    }
+}
+
+/// The constants of one substep's prediction.
+#[derive(Clone, Copy)]
+struct Kick {
+    /// The substep length.
+    h: f32,
+    /// The mean of this substep's length and the previous one's.
+    h_avg: f32,
+    /// The damping factor over `h_avg`.
+    decay: f32,
+    /// Gravity times `h_avg`.
+    g: [f32; 2],
+}
+
+impl Kick {
+    /// For a commit that predicts nothing after it.
+    const NONE: Kick = Kick {
+        h: 0.0,
+        h_avg: 0.0,
+        decay: 0.0,
+        g: [0.0; 2],
+    };
+
+    fn new(h: f32, h_prev: f32, gravity: Vec2, damping: Damping) -> Self {
+        let h_avg = 0.5 * (h + h_prev);
+        Kick {
+            h,
+            h_avg,
+            decay: damping.factor(h_avg),
+            g: [gravity.x * h_avg, gravity.y * h_avg],
+        }
     }
 }
 
@@ -115,7 +151,7 @@ fn predict_loop(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, dampi
 /// never committed: that point keeps its position and comes to rest. Returns how many
 /// points were repaired that way, which the world reports in its stats.
 pub fn commit<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
-    commit_slices::<false>(points.slices_mut(), h)
+    commit_slices::<false, false>(points.slices_mut(), h, &Kick::NONE)
 }
 
 /// [`commit`], and every committed position, velocity and residual smaller than [`TINY`]
@@ -131,14 +167,30 @@ pub fn commit<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
 /// of every 16th step: in every commit the flush made integration 38 % slower
 /// (`cargo bench --bench integration`).
 pub fn commit_flush<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
-    commit_slices::<true>(points.slices_mut(), h)
+    commit_slices::<true, false>(points.slices_mut(), h, &Kick::NONE)
+}
+
+/// [`commit`] of a substep of length `h`, then [`predict`] of the next one, of length
+/// `h_next`, a block of points at a time: the bits of the two calls in turn, with one trip
+/// through memory instead of two. For when nothing reads the committed velocities in
+/// between, as in a world none of whose stages has velocity work. Returns what [`commit`]
+/// returns.
+pub fn commit_predict<S: PointStorage + ?Sized>(
+    points: &mut S,
+    h: f32,
+    h_next: f32,
+    gravity: Vec2,
+    damping: Damping,
+) -> usize {
+    let next = Kick::new(h_next, h, gravity, damping);
+    commit_slices::<false, true>(points.slices_mut(), h, &next)
 }
 
 /// [`commit`] split across `threads` threads of the current rayon pool when there are
 /// enough points to pay for it; the same result for any `threads`.
 #[cfg(feature = "parallel")]
 pub fn commit_parallel<S: PointStorage + ?Sized>(points: &mut S, h: f32, threads: u32) -> usize {
-    commit_in_parts::<false>(points.slices_mut(), h, threads)
+    commit_in_parts::<false, false>(points.slices_mut(), h, &Kick::NONE, threads)
 }
 
 /// [`commit_flush`] split across `threads` threads of the current rayon pool when there
@@ -149,15 +201,35 @@ pub fn commit_flush_parallel<S: PointStorage + ?Sized>(
     h: f32,
     threads: u32,
 ) -> usize {
-    commit_in_parts::<true>(points.slices_mut(), h, threads)
+    commit_in_parts::<true, false>(points.slices_mut(), h, &Kick::NONE, threads)
+}
+
+/// [`commit_predict`] split across `threads` threads of the current rayon pool when there
+/// are enough points to pay for it; the same result for any `threads`.
+#[cfg(feature = "parallel")]
+pub fn commit_predict_parallel<S: PointStorage + ?Sized>(
+    points: &mut S,
+    h: f32,
+    h_next: f32,
+    gravity: Vec2,
+    damping: Damping,
+    threads: u32,
+) -> usize {
+    let next = Kick::new(h_next, h, gravity, damping);
+    commit_in_parts::<false, true>(points.slices_mut(), h, &next, threads)
 }
 
 #[cfg(feature = "parallel")]
-fn commit_in_parts<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32, threads: u32) -> usize {
+fn commit_in_parts<const FLUSH: bool, const PREDICT: bool>(
+    s: PointSlicesMut<'_>,
+    h: f32,
+    next: &Kick,
+    threads: u32,
+) -> usize {
     let repaired = std::sync::atomic::AtomicUsize::new(0);
     let count = |s: PointSlicesMut<'_>| {
         repaired.fetch_add(
-            commit_slices::<FLUSH>(s, h),
+            commit_slices::<FLUSH, PREDICT>(s, h, next),
             std::sync::atomic::Ordering::Relaxed,
         );
     };
@@ -165,13 +237,19 @@ fn commit_in_parts<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32, threads: u3
     repaired.into_inner()
 }
 
-fn commit_slices<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize {
+/// Commits a substep of length `h`: with `FLUSH`, tiny values go to zero; with `PREDICT`,
+/// each block of points is then predicted for the next substep with `next`.
+fn commit_slices<const FLUSH: bool, const PREDICT: bool>(
+    s: PointSlicesMut<'_>,
+    h: f32,
+    next: &Kick,
+) -> usize {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
-        return unsafe { commit_avx2::<FLUSH>(s, h) };
+        return unsafe { commit_avx2::<FLUSH, PREDICT>(s, h, next) };
     }
-    commit_loop::<FLUSH>(s, h)
+    commit_loop::<FLUSH, PREDICT>(s, h, next)
 }
 
 /// [`commit_loop`] compiled for AVX2: the same operations in 8 lanes, so the same bits.
@@ -180,8 +258,12 @@ fn commit_slices<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize {
 /// The CPU has AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn commit_avx2<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize {
-    commit_loop::<FLUSH>(s, h)
+unsafe fn commit_avx2<const FLUSH: bool, const PREDICT: bool>(
+    s: PointSlicesMut<'_>,
+    h: f32,
+    next: &Kick,
+) -> usize {
+    commit_loop::<FLUSH, PREDICT>(s, h, next)
 }
 
 /// The commit in blocks of [`COMMIT_BLOCK`] points. A block whose sums are all finite, as
@@ -191,42 +273,55 @@ unsafe fn commit_avx2<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize
 /// loop was slower than the scalar one.) A block with a non-finite sum goes point by point
 /// and keeps the old position of each such point.
 #[inline(always)]
-fn commit_loop<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32) -> usize {
-    let n = s.len();
-    let PointSlicesMut {
-        x,
-        y,
-        vx,
-        vy,
-        rx,
-        ry,
-        ..
-    } = s;
-    let blocks = x[..n]
-        .chunks_mut(COMMIT_BLOCK)
-        .zip(y[..n].chunks_mut(COMMIT_BLOCK))
-        .zip(vx[..n].chunks_mut(COMMIT_BLOCK))
-        .zip(vy[..n].chunks_mut(COMMIT_BLOCK))
-        .zip(rx[..n].chunks_mut(COMMIT_BLOCK))
-        .zip(ry[..n].chunks_mut(COMMIT_BLOCK));
+fn commit_loop<const FLUSH: bool, const PREDICT: bool>(
+    mut s: PointSlicesMut<'_>,
+    h: f32,
+    next: &Kick,
+) -> usize {
     let mut repaired = 0;
-    for (((((x, y), vx), vy), rx), ry) in blocks {
+    while !s.is_empty() {
+        let (block, rest) = s.split_at(COMMIT_BLOCK);
+        s = rest;
+        let PointSlicesMut {
+            x,
+            y,
+            vx,
+            vy,
+            rx,
+            ry,
+            ..
+        } = block;
         // x + d is finite exactly when the two-sum's sum and error both are.
         let bad: u32 = (x.iter().zip(vx.iter()))
             .zip(y.iter().zip(vy.iter()))
             .map(|((&x, &dx), (&y, &dy))| u32::from(!((x + dx).is_finite() & (y + dy).is_finite())))
             .sum();
+        let six = [&mut *x, &mut *y, &mut *vx, &mut *vy, &mut *rx, &mut *ry];
         if bad == 0 {
-            commit_block::<FLUSH>([x, y, vx, vy, rx, ry], h);
+            commit_block::<FLUSH>(six, h);
         } else {
-            repaired += repair_block::<FLUSH>([x, y, vx, vy, rx, ry], h);
+            repaired += repair_block::<FLUSH>(six, h);
+        }
+        if PREDICT {
+            predict_loop(
+                PointSlicesMut {
+                    x,
+                    y,
+                    vx,
+                    vy,
+                    rx,
+                    ry,
+                    ..block
+                },
+                next,
+            );
         }
     }
     repaired
 }
 
 /// Points per block of [`commit_loop`].
-const COMMIT_BLOCK: usize = 128;
+const COMMIT_BLOCK: usize = 256;
 
 /// Commits a block whose sums are all finite.
 #[inline(always)]
@@ -434,6 +529,24 @@ mod tests {
                     assert_eq!(u[i].to_bits(), v[i].to_bits(), "point {i}, bad {bad}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn commit_predict_gives_the_bits_of_a_commit_then_a_prediction() {
+        let (g, damping) = (vec2(0.5, -9.81), Damping::SEED);
+        for poisoned in [None, Some(3), Some(260)] {
+            let (mut together, mut apart) = (varied(), varied());
+            for p in [&mut together, &mut apart] {
+                p.apply_force(17, vec2(2.0, -1.0)).unwrap();
+                if let Some(i) = poisoned {
+                    p.slices_mut().vx[i] = f32::NAN;
+                }
+            }
+            let repaired = commit_predict(&mut together, 0.01, 0.008, g, damping);
+            assert_eq!(repaired, commit(&mut apart, 0.01));
+            predict(&mut apart, 0.008, 0.01, g, damping);
+            assert_eq!(bits(&together), bits(&apart), "poisoned {poisoned:?}");
         }
     }
 

@@ -255,6 +255,7 @@ impl<'a> PointSlicesMut<'a> {
     }
 
     /// Splits every slice at `mid` (clamped to the length): points `..mid` and `mid..`.
+    #[inline]
     pub fn split_at(self, mid: usize) -> (Self, Self) {
         let n = self.len();
         let mid = mid.min(n);

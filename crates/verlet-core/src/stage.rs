@@ -101,6 +101,7 @@ impl StepContext {
 /// impl Stage for Floor {
 ///     fn name(&self) -> &str { "floor" }
 ///     fn has_work(&self) -> bool { !self.points.is_empty() }
+///     fn has_velocity_work(&self) -> bool { false }
 ///     fn validate(&self, point_count: usize) -> Result<(), CoreError> {
 ///         verlet_core::check_indices("floor", self.points.iter().map(|&i| i as usize), point_count)
 ///     }
@@ -147,6 +148,16 @@ pub trait Stage: Any + Send {
     /// as restitution and friction.
     fn end_substep(&mut self, points: &mut VelocitiesMut<'_>, ctx: &StepContext) {
         let _ = (points, ctx);
+    }
+
+    /// Whether [`end_substep`](Stage::end_substep) has anything to do. When no active stage
+    /// of a world has, the world makes no end-of-substep calls and commits each substep in
+    /// the same trip through memory as it predicts the next
+    /// ([`commit_predict`](crate::integrate::commit_predict)). The default, `true`, is right
+    /// for every stage that writes `end_substep`; a stage that does not write it should
+    /// return `false`.
+    fn has_velocity_work(&self) -> bool {
+        true
     }
 
     /// The stage's worst violation now, mid-substep, as a length in metres (a distance

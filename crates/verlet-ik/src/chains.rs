@@ -509,6 +509,10 @@ impl Stage for IkChains {
         !self.is_empty()
     }
 
+    fn has_velocity_work(&self) -> bool {
+        false
+    }
+
     fn validate(&self, point_count: usize) -> Result<(), CoreError> {
         let frames = self.specs.iter().filter_map(|s| match s.root_frame {
             RootFrame::Point(p) => Some(p),

@@ -198,6 +198,10 @@ static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
 /// 5. ends the substep in every active stage, for velocity-level work
 ///    ([`Stage::end_substep`]).
 ///
+/// When no active stage has velocity work ([`Stage::has_velocity_work`]), step 5 has
+/// nothing to do, and each substep's commit and the next one's prediction go through the
+/// points together, a block at a time ([`integrate::commit_predict`]), with the same bits.
+///
 /// Then it clears the accumulated forces and, when profiling is on, records each stage's
 /// time and worst error in [`World::stats`]. A stage without work is never called. With
 /// sleeping on ([`WorldConfig::sleep`]) a world whose points have all been still for long
@@ -624,14 +628,22 @@ impl World {
             integrate: Duration::ZERO,
         };
         let (mut repaired, mut iterations_run) = (0, 0);
+        // Without velocity work between a commit and the next prediction, the two go
+        // through the points together.
+        let fuse = !self.active.iter().any(|&pos| {
+            let i = self.order[pos as usize] as usize;
+            self.stages[i].stage.has_velocity_work()
+        });
 
         for substep in 0..substeps {
             let mut ctx = StepContext::new(h, substeps, iterations, gravity).at(substep, 0);
             ctx.frame_dt = dt;
             ctx.threads = threads;
 
-            let last_h = self.last_h;
-            clock.integrate(|| predict(&mut self.points, h, last_h, gravity, damping, threads));
+            if substep == 0 || !fuse {
+                let last_h = self.last_h;
+                clock.integrate(|| predict(&mut self.points, h, last_h, gravity, damping, threads));
+            }
             {
                 let mut view = PointsMut::from_slices(self.points.slices_mut());
                 for &pos in &self.active {
@@ -667,7 +679,14 @@ impl World {
             }
             // Every FLUSH_EVERY steps the last commit also flushes values too small to
             // matter.
-            let flush = substep + 1 == substeps && self.stats.steps.is_multiple_of(FLUSH_EVERY);
+            let last = substep + 1 == substeps;
+            self.last_h = h;
+            if fuse && !last {
+                let next = (h, gravity, damping);
+                repaired += clock.integrate(|| commit_predict(&mut self.points, h, next, threads));
+                continue;
+            }
+            let flush = last && self.stats.steps.is_multiple_of(FLUSH_EVERY);
             repaired += clock.integrate(|| commit(&mut self.points, h, threads, flush));
             {
                 let mut view = VelocitiesMut::from_slices(self.points.slices_mut());
@@ -679,7 +698,6 @@ impl World {
                     });
                 }
             }
-            self.last_h = h;
         }
         self.points.clear_forces();
         self.time += dt as f64;
@@ -795,6 +813,19 @@ fn commit(points: &mut Points, h: f32, threads: u32, flush: bool) -> usize {
     } else {
         integrate::commit(points, h)
     }
+}
+
+/// The commit of a substep of length `h` and the prediction of the next one, whose length,
+/// gravity and damping are `next`, across threads when the world has them.
+#[inline]
+fn commit_predict(points: &mut Points, h: f32, next: (f32, Vec2, Damping), threads: u32) -> usize {
+    let (h_next, g, damping) = next;
+    #[cfg(feature = "parallel")]
+    if threads > 1 {
+        return integrate::commit_predict_parallel(points, h, h_next, g, damping, threads);
+    }
+    let _ = threads;
+    integrate::commit_predict(points, h, h_next, g, damping)
 }
 
 /// Times closures into the stats when profiling is on; runs them bare when it is off.
