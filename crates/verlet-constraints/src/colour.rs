@@ -25,12 +25,17 @@
 //! runs: as one instruction where the CPU has FMA (x86-64 with AVX2, every aarch64), in
 //! software elsewhere (slower, the same result).
 //!
-//! Each slot's start offset `start(b) - start(a)` is formed once a substep, by the
-//! substep's first sweep, a chunk of slots at a time just before the chunk is projected,
-//! so the offsets are still cached when the projection reads them (`owed_chunk`). A set
-//! too large for the last-level cache is swept in the order of a frontier moving through
-//! the points (`frontier`), so that each colour finds its points still cached from the
-//! colour before; the result is the colour-by-colour one, bit for bit.
+//! A projection forms its link's offset from the points' start positions and
+//! displacements, `(start(b) - start(a)) + (d(b) - d(a))`, as it goes. Storing the start
+//! offsets once a substep saves two loads a projection, but costs writing 8 bytes a link
+//! and reading them back: the scaling bench's 512 x 512 cloth, larger than the last-level
+//! cache, stepped in 105 ns a point with the offsets stored and in 95 with them formed,
+//! and at 128 x 128 the two were level. The multipliers go back to zero a chunk of slots
+//! at a time, in the substep's first sweep, just before the chunk is projected
+//! (`owed_chunk`). A set too large for the last-level cache is swept in the order of a
+//! frontier moving through the points (`frontier`), so that each colour finds its points
+//! still cached from the colour before; the result is the colour-by-colour one, bit for
+//! bit.
 //!
 //! Large colours are shared by a team of threads (rayon) that claim chunks of a colour and
 //! meet at a barrier before the next (`team_sweep`). Each thread writes only points of
@@ -68,7 +73,7 @@ enum Order {
 }
 
 /// A set of at least this many constraints is swept by [`frontier`]: about where a
-/// cloth's points, links and start offsets outgrow an 8 MiB last-level cache.
+/// cloth's points and links outgrow an 8 MiB last-level cache.
 /// Below it the data stays cached anyway, and the frontier's restarts cost more than they
 /// save (a 512 x 512 cloth, half this size, swept 12 % slower by it).
 const FRONTIER_MIN: usize = 1 << 20;
@@ -126,11 +131,6 @@ pub(crate) struct ColourLayout {
     pub lambda: Vec<f32>,
     /// SHAKE only: unit gradient `a -> b` at the start of the substep.
     pub grad0: Vec<[f32; 2]>,
-    /// `start(b) - start(a)` of every slot, this substep (rounded starts: the residuals
-    /// ride in the displacements).
-    pub s0x: Vec<f32>,
-    /// The y part.
-    pub s0y: Vec<f32>,
     /// Constraint id -> slot.
     pub slot_of: Vec<u32>,
     pub segments: Vec<Segment>,
@@ -140,9 +140,8 @@ pub(crate) struct ColourLayout {
     pub span: u32,
     /// One past the largest point index.
     pub extent: u32,
-    /// Whether this substep's start offsets and zeroed multipliers are owed to the first
-    /// sweep, which forms them a chunk at a time as it reaches them, while the starts are
-    /// in the cache, instead of in a pass of their own.
+    /// Whether zeroing this substep's multipliers is owed to the first sweep, which zeroes
+    /// them a chunk at a time as it reaches them, instead of in a pass of its own.
     pub owed: bool,
 }
 
@@ -198,8 +197,6 @@ impl ColourLayout {
             stiffness: order.iter().map(|&k| stiffness[k as usize]).collect(),
             lambda: vec![0.0; n],
             grad0: vec![[0.0; 2]; n],
-            s0x: vec![0.0; n],
-            s0y: vec![0.0; n],
             slot_of: vec![0; n],
             segments: Vec::new(),
             batches: Vec::new(),
@@ -308,12 +305,9 @@ impl ColourLayout {
             .sum()
     }
 
-    /// Once per substep: for SHAKE, the start-of-substep unit gradients; and every slot's
-    /// start offset `start(b) - start(a)` (the starts stay put for the whole substep, so
-    /// the iterations read one pair of floats instead of four) and the multipliers back to
-    /// zero are owed to the substep's first sweep, which forms them a chunk at a time just
-    /// before it projects the chunk, while the chunk's starts and offsets are in the cache,
-    /// instead of in a pass over the whole set of its own.
+    /// Once per substep: for SHAKE, the start-of-substep unit gradients; zeroing the
+    /// multipliers is owed to the substep's first sweep, which zeroes them a chunk at a
+    /// time just before it projects the chunk.
     pub fn begin_substep(&mut self, points: &mut PointsMut<'_>, shake: bool) {
         self.owed = true;
         if shake {
@@ -321,29 +315,14 @@ impl ColourLayout {
         }
     }
 
-    /// Forms the start offsets and zeroes the multipliers now, if they are owed: the
-    /// reference the sweeps that form them as they go are tested against.
+    /// Zeroes the multipliers now, if that is owed: the reference the sweeps that zero
+    /// them as they go are tested against.
     #[cfg(test)]
-    fn settle(&mut self, points: &mut PointsMut<'_>, forces: bool) {
-        if !std::mem::take(&mut self.owed) {
-            return;
-        }
-        let p = points.parts();
-        let out = Offsets {
-            s0: [self.s0x.as_mut_ptr(), self.s0y.as_mut_ptr()],
-            lambda: self.lambda.as_mut_ptr(),
-        };
-        let (ends, starts) = ([&self.a[..], &self.b[..]], [p.start_x, p.start_y]);
-        // SAFETY: `out` points at this layout's own arrays, one slot per constraint.
-        unsafe {
-            offsets_of(
-                &self.segments,
-                ends,
-                starts,
-                &out,
-                (0, self.a.len() as u32),
-                forces,
-            )
+    fn settle(&mut self, forces: bool) {
+        if std::mem::take(&mut self.owed) {
+            let slots = (0, self.a.len() as u32);
+            // SAFETY: the multipliers are this layout's own, one per slot.
+            unsafe { zero_multipliers(&self.segments, self.lambda.as_mut_ptr(), slots, forces) }
         }
     }
 
@@ -393,7 +372,6 @@ impl ColourLayout {
             dx: p.disp_x.as_mut_ptr(),
             dy: p.disp_y.as_mut_ptr(),
             lambda: self.lambda.as_mut_ptr(),
-            s0: [self.s0x.as_mut_ptr(), self.s0y.as_mut_ptr()],
         };
         let params = Params {
             a: &self.a,
@@ -459,8 +437,8 @@ impl ColourLayout {
 /// whose slots share points, runs last, after every colour, as it always does.
 ///
 /// A colour's share of one step is split across `threads` threads when it is large enough,
-/// as a whole colour is in the colour-by-colour sweep. With `owed`, each share first forms
-/// its slots' start offsets and zeroes their multipliers (the substep's first sweep).
+/// as a whole colour is in the colour-by-colour sweep. With `owed`, each share first zeroes
+/// its slots' multipliers (the substep's first sweep).
 ///
 /// # Safety
 /// As [`Kernel::segments`].
@@ -510,8 +488,8 @@ unsafe fn frontier(
 }
 
 /// Projects slots `lo..hi` of one colour's `segments`, split across `threads` threads when
-/// there are enough of them to be worth a fork; with `owed`, each share first forms its
-/// slots' start offsets and zeroes their multipliers.
+/// there are enough of them to be worth a fork; with `owed`, each share first zeroes its
+/// slots' multipliers.
 ///
 /// # Safety
 /// As [`Kernel::segments`]; with `threads > 1` the slots must be of one colour (no two
@@ -542,19 +520,9 @@ unsafe fn colour_share(
     }
 }
 
-/// Where the start offsets and multipliers of a layout are written.
-struct Offsets {
-    s0: [*mut f32; 2],
-    lambda: *mut f32,
-}
-
-// SAFETY: `Offsets` is only shared by threads that write disjoint slots (`start_offsets`,
-// `colour_share`).
-unsafe impl Sync for Offsets {}
-
-/// Forms the start offsets of slots `lo..hi` of `segments` and zeroes their multipliers
-/// ([`offsets_of`]), then projects them: a substep's first sweep, in chunks small enough
-/// that the projection finds the offsets, and the starts they were formed from, cached.
+/// Zeroes the multipliers of slots `lo..hi` of `segments` ([`zero_multipliers`]), then
+/// projects them: a substep's first sweep, in chunks small enough that the projection
+/// finds the zeroed multipliers cached.
 ///
 /// # Safety
 /// As [`Kernel::segments`].
@@ -565,13 +533,9 @@ unsafe fn owed_chunk(
     segments: &[Segment],
     (lo, hi): (u32, u32),
 ) {
-    let out = Offsets {
-        s0: raw.s0,
-        lambda: raw.lambda,
-    };
     // SAFETY: passed on from the caller, who owns slots `lo..hi` and their points.
     unsafe {
-        offsets_of(segments, [p.a, p.b], p.starts, &out, (lo, hi), p.forces);
+        zero_multipliers(segments, raw.lambda, (lo, hi), p.forces);
         kernel.segments(p, raw, segments, lo, hi)
     }
 }
@@ -593,49 +557,22 @@ fn clipped(
         })
 }
 
-/// Forms `start(b) - start(a)` for the slots `lo..hi` of `segments` and zeroes their
-/// multipliers, but for rigid runs of a set without force output, whose multipliers no
-/// projection reads or writes. A run's offsets are a difference of two contiguous stretches
-/// of starts, which the compiler vectorises; only gathered slots go through their indices.
+/// Zeroes the multipliers of the slots `lo..hi` of `segments`, but for rigid runs of a set
+/// without force output, whose multipliers no projection reads or writes.
 ///
 /// # Safety
-/// `out` has a slot for every constraint of `ends`, and nothing else touches slots
+/// `lambda` has a slot for every constraint of `segments`, and nothing else touches slots
 /// `lo..hi` meanwhile.
-unsafe fn offsets_of(
+unsafe fn zero_multipliers(
     segments: &[Segment],
-    [a, b]: [&[u32]; 2],
-    [sx, sy]: [&[f32]; 2],
-    out: &Offsets,
+    lambda: *mut f32,
     (lo, hi): (u32, u32),
     forces: bool,
 ) {
     for (seg, t, n) in clipped(segments, lo, hi) {
-        let end = t + n;
-        // SAFETY: slots `t..end` are the caller's to write.
-        let (ox, oy, lambda) = unsafe {
-            use std::slice::from_raw_parts_mut as m;
-            (
-                m(out.s0[0].add(t), n),
-                m(out.s0[1].add(t), n),
-                m(out.lambda.add(t), n),
-            )
-        };
-        if seg.run {
-            let (i, j) = (a[t] as usize, b[t] as usize);
-            let (xa, xb, ya, yb) = (&sx[i..i + n], &sx[j..j + n], &sy[i..i + n], &sy[j..j + n]);
-            for k in 0..n {
-                ox[k] = xb[k] - xa[k];
-                oy[k] = yb[k] - ya[k];
-            }
-        } else {
-            for (k, (&i, &j)) in a[t..end].iter().zip(&b[t..end]).enumerate() {
-                let (i, j) = (i as usize, j as usize);
-                ox[k] = sx[j] - sx[i];
-                oy[k] = sy[j] - sy[i];
-            }
-        }
         if forces || !seg.rigid {
-            lambda.fill(0.0);
+            // SAFETY: slots `t..t + n` are the caller's to write.
+            unsafe { std::slice::from_raw_parts_mut(lambda.add(t), n).fill(0.0) }
         }
     }
 }
@@ -651,7 +588,7 @@ fn parallel_worth_it(_: usize, _: u32) -> bool {
 }
 
 /// Slots a member of a [`team_sweep`] claims at a time, and the slots a substep's first
-/// sweep forms the start offsets of before it projects them ([`owed_chunk`]).
+/// sweep zeroes the multipliers of before it projects them ([`owed_chunk`]).
 const CHUNK: u32 = 4096;
 
 /// Into how many chunks [`team_sweep`] cuts `batch`: one for a colour too small to share
@@ -675,7 +612,7 @@ fn chunks(batch: &Batch, threads: u32) -> u32 {
 /// of the points, and of its cache, from colour to colour. A member that starts late joins
 /// in at the current colour; one that never starts costs nothing, the others do its share.
 /// Who does which chunk cannot change a bit: the chunks of one colour touch disjoint points.
-/// With `owed`, each chunk's start offsets are formed just before it is projected.
+/// With `owed`, each chunk's multipliers are zeroed just before it is projected.
 ///
 /// # Safety
 /// As [`Kernel::segments`].
@@ -779,8 +716,6 @@ struct Raw {
     dx: *mut f32,
     dy: *mut f32,
     lambda: *mut f32,
-    /// The start offsets, written only by the substep's first sweep.
-    s0: [*mut f32; 2],
 }
 
 // SAFETY: `Raw` is only handed to threads that write disjoint elements (see `sweep`).
@@ -795,7 +730,8 @@ struct Params<'a> {
     compliance: &'a [f32],
     stiffness: &'a [f32],
     grad0: &'a [[f32; 2]],
-    /// The points' rounded start positions, for start offsets formed during a sweep.
+    /// The points' rounded start positions, from which each projection forms its link's
+    /// start offset.
     starts: [&'a [f32]; 2],
     inv_dt2: f32,
     /// Whether the set reports forces, so every multiplier must be kept.
@@ -916,7 +852,10 @@ unsafe fn run<
         let lanes = simd::Lanes {
             // SAFETY: the run's slots `s..s + n` and points `a0..a0 + n`, `b0..b0 + n` are
             // inside the arrays.
-            s0: unsafe { [raw.s0[0].add(s).cast_const(), raw.s0[1].add(s).cast_const()] },
+            starts: [
+                [p.starts[0][a0..].as_ptr(), p.starts[0][b0..].as_ptr()],
+                [p.starts[1][a0..].as_ptr(), p.starts[1][b0..].as_ptr()],
+            ],
             w: unsafe { [raw.w.add(a0), raw.w.add(b0)] },
             dx: unsafe { [raw.dx.add(a0), raw.dx.add(b0)] },
             dy: unsafe { [raw.dy.add(a0), raw.dy.add(b0)] },
@@ -973,7 +912,10 @@ unsafe fn run<
         };
         run_slices::<MODE, UNIFORM, KEEP, RIGID>(
             &params,
-            [r(raw.s0[0].add(s), n), r(raw.s0[1].add(s), n)],
+            [
+                [&p.starts[0][a0..a0 + n], &p.starts[0][b0..b0 + n]],
+                [&p.starts[1][a0..a0 + n], &p.starts[1][b0..b0 + n]],
+            ],
             [r(raw.w.add(a0), n), r(raw.w.add(b0), n)],
             m(raw.dx.add(a0), n),
             m(raw.dx.add(b0), n),
@@ -1002,7 +944,7 @@ struct RunIn<'a> {
 #[allow(clippy::too_many_arguments)]
 fn run_slices<const MODE: u8, const UNIFORM: bool, const KEEP: bool, const RIGID: bool>(
     i: &RunIn<'_>,
-    [s0x, s0y]: [&[f32]; 2],
+    [[sxa, sxb], [sya, syb]]: [[&[f32]; 2]; 2],
     [wa, wb]: [&[f32]; 2],
     dxa: &mut [f32],
     dxb: &mut [f32],
@@ -1012,12 +954,13 @@ fn run_slices<const MODE: u8, const UNIFORM: bool, const KEEP: bool, const RIGID
 ) {
     let n = dxa.len();
     let (dxb, dya, dyb) = (&mut dxb[..n], &mut dya[..n], &mut dyb[..n]);
-    let (s0x, s0y, wa, wb) = (&s0x[..n], &s0y[..n], &wa[..n], &wb[..n]);
+    let (sxa, sxb, sya, syb) = (&sxa[..n], &sxb[..n], &sya[..n], &syb[..n]);
+    let (wa, wb) = (&wa[..n], &wb[..n]);
     let lambda = if KEEP { &mut lambda[..n] } else { lambda };
     let param = |v: &[f32], k: usize, j: usize| if UNIFORM { i.first[j] } else { v[k] };
     for k in 0..n {
-        let ex = s0x[k] + (dxb[k] - dxa[k]);
-        let ey = s0y[k] + (dyb[k] - dya[k]);
+        let ex = (sxb[k] - sxa[k]) + (dxb[k] - dxa[k]);
+        let ey = (syb[k] - sya[k]) + (dyb[k] - dya[k]);
         let g = if MODE == SHAKE { i.grad0[k] } else { [0.0; 2] };
         let (rest, compliance, stiffness) = (
             param(i.rest, k, 0),
@@ -1050,7 +993,8 @@ fn run_slices<const MODE: u8, const UNIFORM: bool, const KEEP: bool, const RIGID
 mod simd {
     /// Pointers to the first slot of a run and to its ends' first points.
     pub(super) struct Lanes {
-        pub s0: [*const f32; 2],
+        /// The start positions, x then y, of the run's `a` and `b` ends.
+        pub starts: [[*const f32; 2]; 2],
         pub w: [*const f32; 2],
         pub dx: [*mut f32; 2],
         pub dy: [*mut f32; 2],
@@ -1088,8 +1032,9 @@ mod simd {
                     let (dya, dyb) = (r.dy[0].add(k), r.dy[1].add(k));
                     let (wa, wb) = (load(r.w[0].add(k)), load(r.w[1].add(k)));
                     let (xa, xb, ya, yb) = (load(dxa), load(dxb), load(dya), load(dyb));
-                    let ex = add(load(r.s0[0].add(k)), sub(xb, xa));
-                    let ey = add(load(r.s0[1].add(k)), sub(yb, ya));
+                    let [[sxa, sxb], [sya, syb]] = r.starts;
+                    let ex = add(sub(load(sxb.add(k)), load(sxa.add(k))), sub(xb, xa));
+                    let ey = add(sub(load(syb.add(k)), load(sya.add(k))), sub(yb, ya));
                     let len = sqrt(fmadd(ex, ex, mul(ey, ey)));
                     let wsum = add(wa, wb);
                     let param = |i: usize, v: *const f32| {
@@ -1239,8 +1184,9 @@ unsafe fn gather<const MODE: u8>(p: &Params<'_>, raw: &Raw, s: usize, n: usize) 
         // SAFETY: validated indices; this thread owns points i, j and slot t.
         unsafe {
             let (wa, wb) = (*raw.w.add(i), *raw.w.add(j));
-            let ex = *raw.s0[0].add(t) + (*raw.dx.add(j) - *raw.dx.add(i));
-            let ey = *raw.s0[1].add(t) + (*raw.dy.add(j) - *raw.dy.add(i));
+            let [sx, sy] = p.starts;
+            let ex = (sx[j] - sx[i]) + (*raw.dx.add(j) - *raw.dx.add(i));
+            let ey = (sy[j] - sy[i]) + (*raw.dy.add(j) - *raw.dy.add(i));
             let g = if MODE == SHAKE { p.grad0[t] } else { [0.0; 2] };
             let lambda = raw.lambda.add(t);
             let (dl, cx, cy) = project::<MODE, false, true>(
@@ -1536,15 +1482,13 @@ mod tests {
                 let mut view = PointsMut::from_slices(p.slices_mut());
                 if owed {
                     // Whatever the last substep left.
-                    l.s0x.fill(f32::NAN);
-                    l.s0y.fill(f32::NAN);
                     l.lambda.fill(1.0);
                 }
                 l.begin_substep(&mut view, false);
                 if !owed {
-                    // The reference: a fresh layout, its offsets formed in a pass of their
-                    // own.
-                    l.settle(&mut view, forces);
+                    // The reference: a fresh layout, its multipliers zeroed in a pass of
+                    // their own.
+                    l.settle(forces);
                 }
                 for _ in 0..4 {
                     let order = step.map_or(Order::Colours, Order::Frontier);
