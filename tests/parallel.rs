@@ -94,6 +94,49 @@ fn the_coloured_solver_holds_a_cloth_as_well_as_insertion_order() {
     );
 }
 
+/// A stage that does nothing: beside it, a world's distance stage is no longer its only
+/// one, and gets its iterations one call at a time.
+struct Bystander;
+
+impl Stage for Bystander {
+    fn name(&self) -> &str {
+        "bystander"
+    }
+    fn has_work(&self) -> bool {
+        true
+    }
+    fn has_velocity_work(&self) -> bool {
+        false
+    }
+    fn validate(&self, _: usize) -> Result<(), verlet::CoreError> {
+        Ok(())
+    }
+    fn solve(&mut self, _: &mut verlet::PointsMut<'_>, _: &StepContext) {}
+}
+
+#[test]
+fn a_lone_cloth_carries_its_iterations_on_one_frontier_with_the_bits_of_one_each() {
+    // 1024 x 520: more than the 2^20 links the frontier sweeps. Alone in its world the
+    // distance stage gets each substep's two iterations in one call and carries both on one
+    // frontier; beside a bystander it sweeps once per call.
+    let run = |threads: u32, lone: bool| {
+        let (mut w, cloth, links) = cloth_world(1024, 520, Solver::Coloured, Projection::Xpbd);
+        assert!(w.stage(links).unwrap().len() >= 1 << 20);
+        w.set_threads(threads).unwrap();
+        if !lone {
+            w.add_stage(Bystander).unwrap();
+        }
+        for frame in 0..3 {
+            blow(&mut w, &cloth, frame);
+            w.step(1.0 / 60.0).unwrap();
+        }
+        bits(&w)
+    };
+    let one_each = run(1, false);
+    assert_eq!(run(1, true), one_each, "one thread");
+    assert_eq!(run(2, true), one_each, "two threads");
+}
+
 #[test]
 fn the_cloth_layout_puts_every_link_in_a_vector_run() {
     let (mut w, cloth, links) = cloth_world(128, 128, Solver::Coloured, Projection::Xpbd);

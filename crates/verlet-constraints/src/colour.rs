@@ -78,6 +78,9 @@ enum Order {
 /// save (a 512 x 512 cloth, half this size, swept 12 % slower by it).
 const FRONTIER_MIN: usize = 1 << 20;
 
+/// The most colours, over all its sweeps, one [`frontier`] carries.
+const MAX_LAGS: usize = 128;
+
 /// Points the frontier of [`frontier`] advances by at a time: large enough that each
 /// colour's streams run long between restarts, small enough that the points and links
 /// between the first colour and the last stay in the last-level cache.
@@ -338,7 +341,9 @@ impl ColourLayout {
         }
     }
 
-    /// One colour-by-colour sweep.
+    /// `sweeps` colour-by-colour sweeps, one after another. A set the frontier sweeps
+    /// carries them all on one frontier where it can ([`frontier`]).
+    #[allow(clippy::too_many_arguments)]
     pub fn sweep(
         &mut self,
         points: &mut PointsMut<'_>,
@@ -346,25 +351,45 @@ impl ColourLayout {
         inv_dt2: f32,
         threads: u32,
         forces: bool,
+        sweeps: u32,
     ) {
         let kernel = Kernel::pick(projection);
-        self.sweep_with(kernel, points, inv_dt2, threads, forces, Order::Auto);
+        self.sweep_with(
+            kernel,
+            points,
+            (inv_dt2, threads, forces),
+            Order::Auto,
+            sweeps,
+        );
     }
 
     fn sweep_with(
         &mut self,
         kernel: Kernel,
         points: &mut PointsMut<'_>,
-        inv_dt2: f32,
-        threads: u32,
-        forces: bool,
+        (inv_dt2, threads, forces): (f32, u32, bool),
         order: Order,
+        sweeps: u32,
     ) {
         let step = match order {
             Order::Auto if self.frontier_worth_it() => Some(FRONTIER_STEP),
             Order::Frontier(step) => Some(step),
             _ => None,
         };
+        let colours = self.batches.iter().filter(|b| !b.sequential).count().max(1);
+        let together = match step {
+            Some(_) if colours == self.batches.len() => (MAX_LAGS / colours).max(1) as u32,
+            _ => 1,
+        };
+        if sweeps > together {
+            let mut left = sweeps;
+            while left > 0 {
+                let now = left.min(together);
+                self.sweep_with(kernel, points, (inv_dt2, threads, forces), order, now);
+                left -= now;
+            }
+            return;
+        }
         let owed = std::mem::take(&mut self.owed);
         let p = points.parts();
         let raw = Raw {
@@ -388,7 +413,7 @@ impl ColourLayout {
             let (batches, segments) = (&self.batches, &self.segments);
             let shape = (self.span, step, threads, owed);
             // SAFETY: every index was validated against the point count.
-            unsafe { frontier(kernel, &params, &raw, batches, segments, shape) };
+            unsafe { frontier(kernel, &params, &raw, (batches, segments), shape, sweeps) };
             return;
         }
         #[cfg(feature = "parallel")]
@@ -436,9 +461,15 @@ impl ColourLayout {
 /// no earlier than this one, and within one step colours run in order. The overflow batch,
 /// whose slots share points, runs last, after every colour, as it always does.
 ///
+/// With `sweeps > 1` one frontier carries that many sweeps in turn: sweep `k`'s colour `c`
+/// lags as colour `k * colours + c` would, so the points stay cached from one sweep to the
+/// next, and the same argument gives the bits of `sweeps` sweeps one after another. That
+/// needs every slot coloured, without an overflow batch, and at most [`MAX_LAGS`] colours
+/// over all the sweeps.
+///
 /// A colour's share of one step is split across `threads` threads when it is large enough,
-/// as a whole colour is in the colour-by-colour sweep. With `owed`, each share first zeroes
-/// its slots' multipliers (the substep's first sweep).
+/// as a whole colour is in the colour-by-colour sweep. With `owed`, each share of the first
+/// sweep first zeroes its slots' multipliers (the substep's first sweep).
 ///
 /// # Safety
 /// As [`Kernel::segments`].
@@ -446,21 +477,24 @@ unsafe fn frontier(
     kernel: Kernel,
     p: &Params<'_>,
     raw: &Raw,
-    batches: &[Batch],
-    segments: &[Segment],
+    (batches, segments): (&[Batch], &[Segment]),
     (span, step, threads, owed): (u32, u32, u32, bool),
+    sweeps: u32,
 ) {
     // At most 64 colours; the overflow batch is the last one.
     let colours = batches.iter().take_while(|b| !b.sequential).count();
-    let mut done = [0u32; 64];
-    for (d, b) in done.iter_mut().zip(batches) {
-        *d = b.slots.start;
+    let lags = colours * sweeps as usize;
+    debug_assert!(sweeps == 1 || (colours == batches.len() && lags <= MAX_LAGS));
+    let mut done = [0u32; MAX_LAGS];
+    for (v, d) in done.iter_mut().enumerate().take(lags) {
+        *d = batches[v % colours].slots.start;
     }
     let mut front = 0u64;
     loop {
         front += step as u64;
         let mut finished = true;
-        for (c, b) in batches[..colours].iter().enumerate() {
+        for (c, b) in batches[..colours].iter().cycle().take(lags).enumerate() {
+            let owed = owed && c < colours;
             let limit = front as i64 - c as i64 * span as i64;
             let (from, end) = (done[c], b.slots.end);
             if from < end && limit > 0 {
@@ -1386,7 +1420,7 @@ mod tests {
             let mut view = PointsMut::from_slices(p.slices_mut());
             l.begin_substep(&mut view, kernel.mode == SHAKE);
             for _ in 0..3 {
-                l.sweep_with(kernel, &mut view, 3600.0, 1, forces, Order::Auto);
+                l.sweep_with(kernel, &mut view, (3600.0, 1, forces), Order::Auto, 1);
             }
             let s = p.slices();
             let mut bits: Vec<u32> = s.vx.iter().chain(s.vy).map(|v| v.to_bits()).collect();
@@ -1477,7 +1511,8 @@ mod tests {
                 Default::default(),
             );
             let kernel = Kernel::pick(Projection::Xpbd);
-            let run = |step: Option<u32>, owed: bool, forces: bool| {
+            // `sweeps` sweeps, one call each or (`together`) all in one call.
+            let run = |step: Option<u32>, owed: bool, forces: bool, (sweeps, together)| {
                 let (mut p, mut l) = (points.clone(), layout.clone());
                 let mut view = PointsMut::from_slices(p.slices_mut());
                 if owed {
@@ -1490,9 +1525,13 @@ mod tests {
                     // their own.
                     l.settle(forces);
                 }
-                for _ in 0..4 {
-                    let order = step.map_or(Order::Colours, Order::Frontier);
-                    l.sweep_with(kernel, &mut view, 3600.0, 1, forces, order);
+                let order = step.map_or(Order::Colours, Order::Frontier);
+                if together {
+                    l.sweep_with(kernel, &mut view, (3600.0, 1, forces), order, sweeps);
+                } else {
+                    for _ in 0..sweeps {
+                        l.sweep_with(kernel, &mut view, (3600.0, 1, forces), order, 1);
+                    }
                 }
                 let s = p.slices();
                 let mut bits: Vec<u32> = s.vx.iter().chain(s.vy).map(|v| v.to_bits()).collect();
@@ -1501,16 +1540,20 @@ mod tests {
                 }
                 bits
             };
-            for forces in [true, false] {
-                let plain = run(None, false, forces);
-                let owed = run(None, true, forces);
+            // 40 sweeps on one frontier would be more lags than it carries: they go in
+            // groups.
+            assert!(layout.batches.len() * 40 > MAX_LAGS);
+            for (forces, sweeps) in [(true, 4), (false, 4), (true, 40)] {
+                let plain = run(None, false, forces, (sweeps, false));
+                let owed = run(None, true, forces, (sweeps, false));
                 assert_eq!(owed, plain, "scrambled {scrambled}, forces {forces}, owed");
                 for step in [1, 7, 64, 1000, 1 << 20] {
-                    for owed in [false, true] {
-                        let frontier = run(Some(step), owed, forces);
+                    for (owed, together) in [(false, false), (true, false), (true, true)] {
+                        let frontier = run(Some(step), owed, forces, (sweeps, together));
                         assert_eq!(
                             frontier, plain,
-                            "scrambled {scrambled}, forces {forces}, step {step}, owed {owed}"
+                            "scrambled {scrambled}, forces {forces}, {sweeps} sweeps \
+                             (together {together}), step {step}, owed {owed}"
                         );
                     }
                 }

@@ -880,8 +880,24 @@ impl Stage for DistanceConstraints {
             (Solver::Direct, Projection::Pbd) => self.direct::<PBD>(points, h2),
             (Solver::Direct, Projection::Xpbd) => self.direct::<XPBD>(points, h2),
             (Solver::Direct, Projection::Shake) => self.direct::<SHAKE>(points, h2),
-            (Solver::Coloured, p) => self.colours.sweep(points, p, h2, ctx.threads, self.forces),
+            (Solver::Coloured, p) => self
+                .colours
+                .sweep(points, p, h2, ctx.threads, self.forces, 1),
         }
+    }
+
+    /// The coloured solver carries all the iterations on one frontier through a set large
+    /// enough to be swept by frontier; the other solvers iterate as `solve` does.
+    fn solve_iterations(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext, iterations: u32) {
+        if self.solver != Solver::Coloured {
+            for k in 0..iterations {
+                self.solve(points, &ctx.at(ctx.substep, ctx.iteration + k));
+            }
+            return;
+        }
+        let (p, h2, threads) = (self.projection, ctx.inv_dt2, ctx.threads);
+        self.colours
+            .sweep(points, p, h2, threads, self.forces, iterations);
     }
 
     /// The largest `|length - rest|` over the set, in m.

@@ -3,7 +3,8 @@
 //!
 //! A world step is, for each substep: predict (integration), then every stage's
 //! [`begin_substep`](Stage::begin_substep), then `iterations` rounds of every stage's
-//! [`solve`](Stage::solve) in [`Phase`] order, then commit, then every stage's
+//! [`solve`](Stage::solve) in [`Phase`] order (or, for a world's only stage, one
+//! [`solve_iterations`](Stage::solve_iterations)), then commit, then every stage's
 //! [`end_substep`](Stage::end_substep). Dispatch is dynamic once per stage per call, never
 //! per point or per constraint: a stage owns its constraints as arrays and loops over them
 //! itself.
@@ -143,6 +144,19 @@ pub trait Stage: Any + Send {
 
     /// One solver iteration: move points toward satisfying the stage.
     fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext);
+
+    /// `iterations` solver iterations back to back, as many calls of
+    /// [`solve`](Stage::solve) in turn would run them (`ctx.iteration` numbers the first).
+    /// A world calls this instead of `solve` when no other stage could run between the
+    /// iterations: this is its only active stage, and the world has no tolerance to check
+    /// between them. The default calls `solve`; a stage may do better, as the coloured
+    /// distance solver does by carrying all the iterations through its points at once, but
+    /// must give the bits the calls of `solve` would.
+    fn solve_iterations(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext, iterations: u32) {
+        for k in 0..iterations {
+            self.solve(points, &ctx.at(ctx.substep, ctx.iteration + k));
+        }
+    }
 
     /// Called once per substep after positions were committed: velocity-level work such
     /// as restitution and friction.

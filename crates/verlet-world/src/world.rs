@@ -191,7 +191,8 @@ static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
 /// 2. begins the substep in every active stage ([`Stage::begin_substep`]);
 /// 3. runs `iterations` solver iterations, each calling every active stage's
 ///    [`Stage::solve`] in [`Phase`](verlet_core::Phase) order (drive, constraints,
-///    contacts), registration order within a phase;
+///    contacts), registration order within a phase (a world with one active stage and no
+///    tolerance hands that stage all of them in one [`Stage::solve_iterations`]);
 /// 4. commits positions and velocities ([`integrate::commit`]; on the last substep of
 ///    every [`FLUSH_EVERY`]th step [`integrate::commit_flush`], which also sets values too
 ///    small to matter to zero);
@@ -635,6 +636,13 @@ impl World {
             self.stages[i].stage.has_velocity_work()
         });
 
+        // The only active stage, when the world has no tolerance to check between
+        // iterations: it runs all of a substep's iterations in one call.
+        let lone = match (&self.active[..], tolerance) {
+            ([pos], None) => Some(*pos),
+            _ => None,
+        };
+
         for substep in 0..substeps {
             let mut ctx = StepContext::new(h, substeps, iterations, gravity).at(substep, 0);
             ctx.frame_dt = dt;
@@ -653,7 +661,15 @@ impl World {
                         stage.begin_substep(&mut view, &ctx)
                     });
                 }
-                for iteration in 0..iterations {
+                if let Some(pos) = lone {
+                    // Nothing runs between a lone stage's iterations.
+                    let stage = &mut self.stages[self.order[pos as usize] as usize].stage;
+                    clock.stage(&mut self.stats.stages[pos as usize], || {
+                        stage.solve_iterations(&mut view, &ctx, iterations)
+                    });
+                    iterations_run += iterations;
+                }
+                for iteration in (0..iterations).filter(|_| lone.is_none()) {
                     let ctx = ctx.at(substep, iteration);
                     for &pos in &self.active {
                         let i = self.order[pos as usize] as usize;
