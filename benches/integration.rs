@@ -33,11 +33,21 @@ const G: Vec2 = Vec2::new(0.0, -9.81);
 /// One substep of integration in a steady run of them: a commit and the next prediction,
 /// together, as a world with no velocity work does them.
 fn substep(p: &mut Points, h: f32) {
-    integrate::commit_predict(p, h, h, G, Damping::SEED);
+    integrate::commit_predict(p, h, next(h));
 }
 
 fn substep_parallel(p: &mut Points, h: f32, threads: u32) {
-    integrate::commit_predict_parallel(p, h, h, G, Damping::SEED, threads);
+    integrate::commit_predict_parallel(p, h, next(h), threads);
+}
+
+/// The next substep, as a world without applied forces predicts it.
+fn next(h: f32) -> integrate::NextSubstep {
+    integrate::NextSubstep {
+        h,
+        gravity: G,
+        damping: Damping::SEED,
+        forces: false,
+    }
 }
 
 /// One substep as two passes: predict, then commit.

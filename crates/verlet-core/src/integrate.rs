@@ -64,7 +64,7 @@ pub fn predict_parallel<S: PointStorage + ?Sized>(
 }
 
 fn predict_slices(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, damping: Damping) {
-    let kick = Kick::new(h, h_prev, gravity, damping);
+    let kick = Kick::new(h, h_prev, gravity, damping, true);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
@@ -85,6 +85,17 @@ unsafe fn predict_avx2(s: PointSlicesMut<'_>, kick: &Kick) {
 
 #[inline(always)]
 fn predict_loop(s: PointSlicesMut<'_>, kick: &Kick) {
+    if kick.forces {
+        predict_with::<true>(s, kick)
+    } else {
+        predict_with::<false>(s, kick)
+    }
+}
+
+/// The prediction; without `FORCES` it reads no force and adds zero in its place (the
+/// product `f w h_avg` of a zero force), so the bits are those of zero forces.
+#[inline(always)]
+fn predict_with<const FORCES: bool>(s: PointSlicesMut<'_>, kick: &Kick) {
     let n = s.len();
     let PointSlicesMut {
         vx,
@@ -96,15 +107,18 @@ fn predict_loop(s: PointSlicesMut<'_>, kick: &Kick) {
         ry,
         ..
     } = s;
-    let Kick { h, h_avg, decay, g } = *kick;
+    let Kick {
+        h, h_avg, decay, g, ..
+    } = *kick;
     let (vx, vy) = (&mut vx[..n], &mut vy[..n]);
     let (w, fx, fy, rx, ry) = (&inv_mass[..n], &fx[..n], &fy[..n], &rx[..n], &ry[..n]);
     for i in 0..n {
         // live = 1 for a dynamic point, 0 for a pinned one, without a branch.
         let live = if w[i] > 0.0 { 1.0 } else { 0.0 };
         let keep = 1.0 + live * (decay - 1.0);
-        let kx = live * g[0] + fx[i] * w[i] * h_avg;
-        let ky = live * g[1] + fy[i] * w[i] * h_avg;
+        let push = |f: &[f32]| if FORCES { f[i] * w[i] * h_avg } else { 0.0 };
+        let kx = live * g[0] + push(fx);
+        let ky = live * g[1] + push(fy);
         // The last commit's rounding residual rides along in the displacement.
         vx[i] = (vx[i] * keep + kx) * h + rx[i];
         vy[i] = (vy[i] * keep + ky) * h + ry[i];
@@ -122,6 +136,8 @@ struct Kick {
     decay: f32,
     /// Gravity times `h_avg`.
     g: [f32; 2],
+    /// Whether to read the forces (else they are all zero).
+    forces: bool,
 }
 
 impl Kick {
@@ -131,15 +147,22 @@ impl Kick {
         h_avg: 0.0,
         decay: 0.0,
         g: [0.0; 2],
+        forces: false,
     };
 
-    fn new(h: f32, h_prev: f32, gravity: Vec2, damping: Damping) -> Self {
+    /// The prediction of `next` after a substep of length `h`.
+    fn next(h: f32, next: NextSubstep) -> Self {
+        Kick::new(next.h, h, next.gravity, next.damping, next.forces)
+    }
+
+    fn new(h: f32, h_prev: f32, gravity: Vec2, damping: Damping, forces: bool) -> Self {
         let h_avg = 0.5 * (h + h_prev);
         Kick {
             h,
             h_avg,
             decay: damping.factor(h_avg),
             g: [gravity.x * h_avg, gravity.y * h_avg],
+            forces,
         }
     }
 }
@@ -170,20 +193,32 @@ pub fn commit_flush<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
     commit_slices::<true, false>(points.slices_mut(), h, &Kick::NONE)
 }
 
-/// [`commit`] of a substep of length `h`, then [`predict`] of the next one, of length
-/// `h_next`, a block of points at a time: the bits of the two calls in turn, with one trip
-/// through memory instead of two. For when nothing reads the committed velocities in
-/// between, as in a world none of whose stages has velocity work. Returns what [`commit`]
-/// returns.
+/// The substep [`commit_predict`] predicts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NextSubstep {
+    /// Its length, in s (> 0).
+    pub h: f32,
+    /// Gravity, in m/s^2.
+    pub gravity: Vec2,
+    /// Damping.
+    pub damping: Damping,
+    /// Whether any accumulated force may be other than zero. With `false` the prediction
+    /// reads no force: the same bits as reading them when every force is `0.0`, as after
+    /// [`Points::clear_forces`](crate::Points::clear_forces), and 8 bytes a point less to
+    /// read.
+    pub forces: bool,
+}
+
+/// [`commit`] of a substep of length `h`, then [`predict`] of the `next` one, a block of
+/// points at a time: the bits of the two calls in turn, with one trip through memory
+/// instead of two. For when nothing reads the committed velocities in between, as in a
+/// world none of whose stages has velocity work. Returns what [`commit`] returns.
 pub fn commit_predict<S: PointStorage + ?Sized>(
     points: &mut S,
     h: f32,
-    h_next: f32,
-    gravity: Vec2,
-    damping: Damping,
+    next: NextSubstep,
 ) -> usize {
-    let next = Kick::new(h_next, h, gravity, damping);
-    commit_slices::<false, true>(points.slices_mut(), h, &next)
+    commit_slices::<false, true>(points.slices_mut(), h, &Kick::next(h, next))
 }
 
 /// [`commit`] split across `threads` threads of the current rayon pool when there are
@@ -210,13 +245,10 @@ pub fn commit_flush_parallel<S: PointStorage + ?Sized>(
 pub fn commit_predict_parallel<S: PointStorage + ?Sized>(
     points: &mut S,
     h: f32,
-    h_next: f32,
-    gravity: Vec2,
-    damping: Damping,
+    next: NextSubstep,
     threads: u32,
 ) -> usize {
-    let next = Kick::new(h_next, h, gravity, damping);
-    commit_in_parts::<false, true>(points.slices_mut(), h, &next, threads)
+    commit_in_parts::<false, true>(points.slices_mut(), h, &Kick::next(h, next), threads)
 }
 
 #[cfg(feature = "parallel")]
@@ -535,15 +567,29 @@ mod tests {
     #[test]
     fn commit_predict_gives_the_bits_of_a_commit_then_a_prediction() {
         let (g, damping) = (vec2(0.5, -9.81), Damping::SEED);
-        for poisoned in [None, Some(3), Some(260)] {
+        for (poisoned, forces) in [
+            (None, true),
+            (Some(3), true),
+            (Some(260), true),
+            (None, false),
+        ] {
             let (mut together, mut apart) = (varied(), varied());
             for p in [&mut together, &mut apart] {
-                p.apply_force(17, vec2(2.0, -1.0)).unwrap();
+                if forces {
+                    p.apply_force(17, vec2(2.0, -1.0)).unwrap();
+                }
                 if let Some(i) = poisoned {
                     p.slices_mut().vx[i] = f32::NAN;
                 }
             }
-            let repaired = commit_predict(&mut together, 0.01, 0.008, g, damping);
+            // Without forces, the prediction that reads none.
+            let next = NextSubstep {
+                h: 0.008,
+                gravity: g,
+                damping,
+                forces,
+            };
+            let repaired = commit_predict(&mut together, 0.01, next);
             assert_eq!(repaired, commit(&mut apart, 0.01));
             predict(&mut apart, 0.008, 0.01, g, damping);
             assert_eq!(bits(&together), bits(&apart), "poisoned {poisoned:?}");

@@ -219,6 +219,9 @@ pub struct World {
     last_h: f32,
     /// How long (s) every point has been still, while sleeping is on.
     still_for: f32,
+    /// Whether a force was applied since the last step: without one every accumulated
+    /// force is zero, and the step neither reads nor clears them.
+    forced: bool,
     asleep: bool,
     time: f64,
     profiling: bool,
@@ -260,6 +263,7 @@ impl World {
             config,
             last_h: 0.0,
             still_for: 0.0,
+            forced: false,
             asleep: false,
             time: 0.0,
             profiling: true,
@@ -434,6 +438,7 @@ impl World {
     /// Adds `force` (N) to point `i` for the next step.
     pub fn apply_force(&mut self, i: usize, force: Vec2) -> Result<(), WorldError> {
         self.points.apply_force(i, force)?;
+        self.forced = true;
         self.wake();
         Ok(())
     }
@@ -698,7 +703,12 @@ impl World {
             let last = substep + 1 == substeps;
             self.last_h = h;
             if fuse && !last {
-                let next = (h, gravity, damping);
+                let next = integrate::NextSubstep {
+                    h,
+                    gravity,
+                    damping,
+                    forces: self.forced,
+                };
                 repaired += clock.integrate(|| commit_predict(&mut self.points, h, next, threads));
                 continue;
             }
@@ -715,7 +725,9 @@ impl World {
                 }
             }
         }
-        self.points.clear_forces();
+        if std::mem::take(&mut self.forced) {
+            self.points.clear_forces();
+        }
         self.time += dt as f64;
         if let Some(sleep) = sleep {
             self.count_stillness(sleep, dt);
@@ -831,17 +843,21 @@ fn commit(points: &mut Points, h: f32, threads: u32, flush: bool) -> usize {
     }
 }
 
-/// The commit of a substep of length `h` and the prediction of the next one, whose length,
-/// gravity and damping are `next`, across threads when the world has them.
+/// The commit of a substep of length `h` and the prediction of the `next` one, across
+/// threads when the world has them.
 #[inline]
-fn commit_predict(points: &mut Points, h: f32, next: (f32, Vec2, Damping), threads: u32) -> usize {
-    let (h_next, g, damping) = next;
+fn commit_predict(
+    points: &mut Points,
+    h: f32,
+    next: integrate::NextSubstep,
+    threads: u32,
+) -> usize {
     #[cfg(feature = "parallel")]
     if threads > 1 {
-        return integrate::commit_predict_parallel(points, h, h_next, g, damping, threads);
+        return integrate::commit_predict_parallel(points, h, next, threads);
     }
     let _ = threads;
-    integrate::commit_predict(points, h, h_next, g, damping)
+    integrate::commit_predict(points, h, next)
 }
 
 /// Times closures into the stats when profiling is on; runs them bare when it is off.
