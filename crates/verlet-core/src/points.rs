@@ -35,6 +35,7 @@
 
 use std::ops::Range;
 
+use crate::column::Column;
 use crate::error::CoreError;
 use crate::math::{Vec2, is_finite};
 
@@ -344,16 +345,16 @@ impl<T: PointStorage + ?Sized> PointStorage for &mut T {
 /// ```
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Points {
-    x: Vec<f32>,
-    y: Vec<f32>,
-    vx: Vec<f32>,
-    vy: Vec<f32>,
-    inv_mass: Vec<f32>,
-    radius: Vec<f32>,
-    fx: Vec<f32>,
-    fy: Vec<f32>,
-    rx: Vec<f32>,
-    ry: Vec<f32>,
+    x: Column,
+    y: Column,
+    vx: Column,
+    vy: Column,
+    inv_mass: Column,
+    radius: Column,
+    fx: Column,
+    fy: Column,
+    rx: Column,
+    ry: Column,
 }
 
 /// The largest number of points one storage holds: indices are stored as `u32`.
@@ -367,7 +368,7 @@ impl Points {
 
     /// An empty storage with room for `n` points before it reallocates.
     pub fn with_capacity(n: usize) -> Self {
-        let v = || Vec::with_capacity(n);
+        let v = || Column::with_capacity(n);
         Points {
             x: v(),
             y: v(),
@@ -527,7 +528,10 @@ impl Points {
 
     /// Every position, in index order.
     pub fn positions(&self) -> impl ExactSizeIterator<Item = Vec2> + '_ {
-        self.x.iter().zip(&self.y).map(|(&x, &y)| Vec2::new(x, y))
+        self.x
+            .iter()
+            .zip(self.y.iter())
+            .map(|(&x, &y)| Vec2::new(x, y))
     }
 
     /// Moves point `i` to `position` (m), keeping its velocity.
