@@ -25,17 +25,18 @@
 //! runs: as one instruction where the CPU has FMA (x86-64 with AVX2, every aarch64), in
 //! software elsewhere (slower, the same result).
 //!
-//! A projection forms its link's offset from the points' start positions and
-//! displacements, `(start(b) - start(a)) + (d(b) - d(a))`, as it goes. Storing the start
-//! offsets once a substep saves two loads a projection, but costs writing 8 bytes a link
-//! and reading them back: the scaling bench's 512 x 512 cloth, larger than the last-level
-//! cache, stepped in 105 ns a point with the offsets stored and in 95 with them formed,
-//! and at 128 x 128 the two were level. The multipliers go back to zero a chunk of slots
-//! at a time, in the substep's first sweep, just before the chunk is projected
-//! (`owed_chunk`). A set too large for the last-level cache is swept in the order of a
-//! frontier moving through the points (`frontier`), so that each colour finds its points
-//! still cached from the colour before; the result is the colour-by-colour one, bit for
-//! bit.
+//! A set too large for the last-level cache is swept in the order of a frontier moving
+//! through the points (`frontier`), so that each colour finds its points still cached from
+//! the colour before; the result is the colour-by-colour one, bit for bit.
+//!
+//! A projection needs its link's start offset `start(b) - start(a)`; the offset now is
+//! that plus `d(b) - d(a)`. The substep's first sweep forms each start offset from the
+//! points' start positions as it projects the link, and stores it; the later sweeps read
+//! the stored offsets, two loads instead of four. A set the frontier sweeps forms them in
+//! every sweep and stores none: its later sweeps find the start positions still cached,
+//! and storing would send 16 bytes a link through memory every substep (`Offsets`). The
+//! multipliers go back to zero a chunk of slots at a time, in the substep's first sweep,
+//! just before the chunk is projected (`owed_chunk`).
 //!
 //! Large colours are shared by a team of threads (rayon) that claim chunks of a colour and
 //! meet at a barrier before the next (`team_sweep`). Each thread writes only points of
@@ -134,6 +135,9 @@ pub(crate) struct ColourLayout {
     pub lambda: Vec<f32>,
     /// SHAKE only: unit gradient `a -> b` at the start of the substep.
     pub grad0: Vec<[f32; 2]>,
+    /// `start(b) - start(a)` of every slot, this substep, as the substep's first sweep
+    /// stored them (see the module docs), x then y.
+    pub s0: [Vec<f32>; 2],
     /// Constraint id -> slot.
     pub slot_of: Vec<u32>,
     pub segments: Vec<Segment>,
@@ -210,6 +214,7 @@ impl ColourLayout {
                 .unwrap_or(0),
             extent: points as u32,
             owed: false,
+            s0: [vec![0.0; n], vec![0.0; n]],
         };
         for (s, &k) in order.iter().enumerate() {
             out.slot_of[k as usize] = s as u32;
@@ -318,14 +323,20 @@ impl ColourLayout {
         }
     }
 
-    /// Zeroes the multipliers now, if that is owed: the reference the sweeps that zero
-    /// them as they go are tested against.
+    /// Zeroes the multipliers and stores the start offsets now, if that is owed: the
+    /// reference the sweeps that do both as they go are tested against.
     #[cfg(test)]
-    fn settle(&mut self, forces: bool) {
+    fn settle(&mut self, points: &mut PointsMut<'_>, forces: bool) {
         if std::mem::take(&mut self.owed) {
             let slots = (0, self.a.len() as u32);
             // SAFETY: the multipliers are this layout's own, one per slot.
             unsafe { zero_multipliers(&self.segments, self.lambda.as_mut_ptr(), slots, forces) }
+            let p = points.parts();
+            for t in 0..self.a.len() {
+                let (i, j) = (self.a[t] as usize, self.b[t] as usize);
+                self.s0[0][t] = p.start_x[j] - p.start_x[i];
+                self.s0[1][t] = p.start_y[j] - p.start_y[i];
+            }
         }
     }
 
@@ -391,12 +402,18 @@ impl ColourLayout {
             return;
         }
         let owed = std::mem::take(&mut self.owed);
+        let offsets = match (step, owed) {
+            (Some(_), _) => Offsets::Form,
+            (None, true) => Offsets::Store,
+            (None, false) => Offsets::Read,
+        };
         let p = points.parts();
         let raw = Raw {
             w: p.inv_mass.as_ptr(),
             dx: p.disp_x.as_mut_ptr(),
             dy: p.disp_y.as_mut_ptr(),
             lambda: self.lambda.as_mut_ptr(),
+            s0: [self.s0[0].as_mut_ptr(), self.s0[1].as_mut_ptr()],
         };
         let params = Params {
             a: &self.a,
@@ -408,6 +425,7 @@ impl ColourLayout {
             starts: [p.start_x, p.start_y],
             inv_dt2,
             forces,
+            offsets,
         };
         if let Some(step) = step {
             let (batches, segments) = (&self.batches, &self.segments);
@@ -750,6 +768,9 @@ struct Raw {
     dx: *mut f32,
     dy: *mut f32,
     lambda: *mut f32,
+    /// The stored start offsets, x then y: written by a sweep that stores them, read by
+    /// one that reads them ([`Offsets`]).
+    s0: [*mut f32; 2],
 }
 
 // SAFETY: `Raw` is only handed to threads that write disjoint elements (see `sweep`).
@@ -770,6 +791,19 @@ struct Params<'a> {
     inv_dt2: f32,
     /// Whether the set reports forces, so every multiplier must be kept.
     forces: bool,
+    /// Where the start offsets come from.
+    offsets: Offsets,
+}
+
+/// Where a sweep gets each link's start offset `start(b) - start(a)` (see the module docs).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Offsets {
+    /// Formed from the start positions.
+    Form,
+    /// Formed from the start positions and stored: the substep's first sweep.
+    Store,
+    /// Read as the first sweep stored them.
+    Read,
 }
 
 /// The projection, resolved once per sweep, with the instruction set picked at run time.
@@ -880,6 +914,40 @@ unsafe fn run<
     s: usize,
     n: usize,
 ) {
+    // SAFETY: passed on from the caller.
+    unsafe {
+        match p.offsets {
+            Offsets::Form => run_with::<MODE, UNIFORM, KEEP, RIGID, SIMD, FORM>(p, raw, s, n),
+            Offsets::Store => run_with::<MODE, UNIFORM, KEEP, RIGID, SIMD, STORE>(p, raw, s, n),
+            Offsets::Read => run_with::<MODE, UNIFORM, KEEP, RIGID, SIMD, READ>(p, raw, s, n),
+        }
+    }
+}
+
+/// [`Offsets`] as the constants the run kernels are instantiated for.
+const FORM: u8 = 0;
+const STORE: u8 = 1;
+const READ: u8 = 2;
+
+/// [`run`] for one way of getting the start offsets (`OFFSETS`, one of [`FORM`], [`STORE`]
+/// and [`READ`]).
+///
+/// # Safety
+/// As [`run`].
+#[inline(always)]
+unsafe fn run_with<
+    const MODE: u8,
+    const UNIFORM: bool,
+    const KEEP: bool,
+    const RIGID: bool,
+    const SIMD: bool,
+    const OFFSETS: u8,
+>(
+    p: &Params<'_>,
+    raw: &Raw,
+    s: usize,
+    n: usize,
+) {
     let (a0, b0) = (p.a[s] as usize, p.b[s] as usize);
     #[cfg(target_arch = "x86_64")]
     if SIMD && MODE != SHAKE && n >= 4 {
@@ -890,6 +958,7 @@ unsafe fn run<
                 [p.starts[0][a0..].as_ptr(), p.starts[0][b0..].as_ptr()],
                 [p.starts[1][a0..].as_ptr(), p.starts[1][b0..].as_ptr()],
             ],
+            s0: unsafe { [raw.s0[0].add(s), raw.s0[1].add(s)] },
             w: unsafe { [raw.w.add(a0), raw.w.add(b0)] },
             dx: unsafe { [raw.dx.add(a0), raw.dx.add(b0)] },
             dy: unsafe { [raw.dy.add(a0), raw.dy.add(b0)] },
@@ -905,15 +974,15 @@ unsafe fn run<
         // the run's points and slots are this thread's (the caller's contract).
         unsafe {
             while j + 8 <= n {
-                simd::w8::project::<MODE, UNIFORM, KEEP, RIGID>(&lanes, j);
+                simd::w8::project::<MODE, UNIFORM, KEEP, RIGID, OFFSETS>(&lanes, j);
                 j += 8;
             }
             if j + 4 <= n {
-                simd::w4::project::<MODE, UNIFORM, KEEP, RIGID>(&lanes, j);
+                simd::w4::project::<MODE, UNIFORM, KEEP, RIGID, OFFSETS>(&lanes, j);
                 j += 4;
             }
             while j < n {
-                simd::w1::project::<MODE, UNIFORM, KEEP, RIGID>(&lanes, j);
+                simd::w1::project::<MODE, UNIFORM, KEEP, RIGID, OFFSETS>(&lanes, j);
                 j += 1;
             }
         }
@@ -944,12 +1013,13 @@ unsafe fn run<
         } else {
             &mut [][..]
         };
-        run_slices::<MODE, UNIFORM, KEEP, RIGID>(
+        run_slices::<MODE, UNIFORM, KEEP, RIGID, OFFSETS>(
             &params,
             [
                 [&p.starts[0][a0..a0 + n], &p.starts[0][b0..b0 + n]],
                 [&p.starts[1][a0..a0 + n], &p.starts[1][b0..b0 + n]],
             ],
+            [m(raw.s0[0].add(s), n), m(raw.s0[1].add(s), n)],
             [r(raw.w.add(a0), n), r(raw.w.add(b0), n)],
             m(raw.dx.add(a0), n),
             m(raw.dx.add(b0), n),
@@ -976,9 +1046,16 @@ struct RunIn<'a> {
 /// overlap one another and vectorises the loop.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn run_slices<const MODE: u8, const UNIFORM: bool, const KEEP: bool, const RIGID: bool>(
+fn run_slices<
+    const MODE: u8,
+    const UNIFORM: bool,
+    const KEEP: bool,
+    const RIGID: bool,
+    const OFFSETS: u8,
+>(
     i: &RunIn<'_>,
     [[sxa, sxb], [sya, syb]]: [[&[f32]; 2]; 2],
+    [s0x, s0y]: [&mut [f32]; 2],
     [wa, wb]: [&[f32]; 2],
     dxa: &mut [f32],
     dxb: &mut [f32],
@@ -989,12 +1066,21 @@ fn run_slices<const MODE: u8, const UNIFORM: bool, const KEEP: bool, const RIGID
     let n = dxa.len();
     let (dxb, dya, dyb) = (&mut dxb[..n], &mut dya[..n], &mut dyb[..n]);
     let (sxa, sxb, sya, syb) = (&sxa[..n], &sxb[..n], &sya[..n], &syb[..n]);
+    let (s0x, s0y) = (&mut s0x[..n], &mut s0y[..n]);
     let (wa, wb) = (&wa[..n], &wb[..n]);
     let lambda = if KEEP { &mut lambda[..n] } else { lambda };
     let param = |v: &[f32], k: usize, j: usize| if UNIFORM { i.first[j] } else { v[k] };
     for k in 0..n {
-        let ex = (sxb[k] - sxa[k]) + (dxb[k] - dxa[k]);
-        let ey = (syb[k] - sya[k]) + (dyb[k] - dya[k]);
+        let (ox, oy) = if OFFSETS == READ {
+            (s0x[k], s0y[k])
+        } else {
+            (sxb[k] - sxa[k], syb[k] - sya[k])
+        };
+        if OFFSETS == STORE {
+            (s0x[k], s0y[k]) = (ox, oy);
+        }
+        let ex = ox + (dxb[k] - dxa[k]);
+        let ey = oy + (dyb[k] - dya[k]);
         let g = if MODE == SHAKE { i.grad0[k] } else { [0.0; 2] };
         let (rest, compliance, stiffness) = (
             param(i.rest, k, 0),
@@ -1029,6 +1115,8 @@ mod simd {
     pub(super) struct Lanes {
         /// The start positions, x then y, of the run's `a` and `b` ends.
         pub starts: [[*const f32; 2]; 2],
+        /// The run's stored start offsets, x then y.
+        pub s0: [*mut f32; 2],
         pub w: [*const f32; 2],
         pub dx: [*mut f32; 2],
         pub dy: [*mut f32; 2],
@@ -1054,10 +1142,12 @@ mod simd {
                 const UNIFORM: bool,
                 const KEEP: bool,
                 const RIGID: bool,
+                const OFFSETS: u8,
             >(
                 r: &super::Lanes,
                 k: usize,
             ) {
+                use super::super::{READ, STORE};
                 use crate::distance::MIN_LENGTH;
                 use crate::kernel::PBD;
                 // SAFETY: the caller's contract: every pointer offset stays in the run.
@@ -1067,8 +1157,21 @@ mod simd {
                     let (wa, wb) = (load(r.w[0].add(k)), load(r.w[1].add(k)));
                     let (xa, xb, ya, yb) = (load(dxa), load(dxb), load(dya), load(dyb));
                     let [[sxa, sxb], [sya, syb]] = r.starts;
-                    let ex = add(sub(load(sxb.add(k)), load(sxa.add(k))), sub(xb, xa));
-                    let ey = add(sub(load(syb.add(k)), load(sya.add(k))), sub(yb, ya));
+                    let (s0x, s0y) = (r.s0[0].add(k), r.s0[1].add(k));
+                    let (ox, oy) = if OFFSETS == READ {
+                        (load(s0x), load(s0y))
+                    } else {
+                        (
+                            sub(load(sxb.add(k)), load(sxa.add(k))),
+                            sub(load(syb.add(k)), load(sya.add(k))),
+                        )
+                    };
+                    if OFFSETS == STORE {
+                        store(s0x, ox);
+                        store(s0y, oy);
+                    }
+                    let ex = add(ox, sub(xb, xa));
+                    let ey = add(oy, sub(yb, ya));
                     let len = sqrt(fmadd(ex, ex, mul(ey, ey)));
                     let wsum = add(wa, wb);
                     let param = |i: usize, v: *const f32| {
@@ -1219,8 +1322,17 @@ unsafe fn gather<const MODE: u8>(p: &Params<'_>, raw: &Raw, s: usize, n: usize) 
         unsafe {
             let (wa, wb) = (*raw.w.add(i), *raw.w.add(j));
             let [sx, sy] = p.starts;
-            let ex = (sx[j] - sx[i]) + (*raw.dx.add(j) - *raw.dx.add(i));
-            let ey = (sy[j] - sy[i]) + (*raw.dy.add(j) - *raw.dy.add(i));
+            let (s0x, s0y) = (raw.s0[0].add(t), raw.s0[1].add(t));
+            let (ox, oy) = if p.offsets == Offsets::Read {
+                (*s0x, *s0y)
+            } else {
+                (sx[j] - sx[i], sy[j] - sy[i])
+            };
+            if p.offsets == Offsets::Store {
+                (*s0x, *s0y) = (ox, oy);
+            }
+            let ex = ox + (*raw.dx.add(j) - *raw.dx.add(i));
+            let ey = oy + (*raw.dy.add(j) - *raw.dy.add(i));
             let g = if MODE == SHAKE { p.grad0[t] } else { [0.0; 2] };
             let lambda = raw.lambda.add(t);
             let (dl, cx, cy) = project::<MODE, false, true>(
@@ -1518,12 +1630,14 @@ mod tests {
                 if owed {
                     // Whatever the last substep left.
                     l.lambda.fill(1.0);
+                    l.s0[0].fill(f32::NAN);
+                    l.s0[1].fill(f32::NAN);
                 }
                 l.begin_substep(&mut view, false);
                 if !owed {
-                    // The reference: a fresh layout, its multipliers zeroed in a pass of
-                    // their own.
-                    l.settle(forces);
+                    // The reference: a fresh layout, its multipliers zeroed and its start
+                    // offsets stored in a pass of their own.
+                    l.settle(&mut view, forces);
                 }
                 let order = step.map_or(Order::Colours, Order::Frontier);
                 if together {
