@@ -352,7 +352,11 @@ fn commit_loop<const FLUSH: bool, const PREDICT: bool>(
     repaired
 }
 
-/// Points per block of [`commit_loop`].
+/// Points per block of [`commit_loop`]: small enough that a block's arrays stay in the L1
+/// cache from the commit to the prediction, large enough to run long loops. With blocks
+/// of 128, 256 and 512 points, `commit_predict` took 3.5, 3.7 and 4.1 ns a point on
+/// 1,048,576 points and 2.8, 2.5 and 2.4 on 16,384 (a scratch timing on the machine of
+/// docs/PERFORMANCE.md).
 const COMMIT_BLOCK: usize = 256;
 
 /// Commits a block whose sums are all finite.
