@@ -64,7 +64,11 @@ fn cloth_stage(n: usize, solver: Solver) -> (Points, DistanceConstraints) {
     (points, set)
 }
 
-/// Sweeps of one stage over a sagging cloth, as a world's iteration would run them.
+/// Sweeps a substep: the seed design's iteration count, at which the summary compares the
+/// two.
+const ITERATIONS: u32 = 7;
+
+/// Sweeps of one stage over a sagging cloth, in substeps of [`ITERATIONS`] sweeps.
 struct Sweeper {
     points: Points,
     set: DistanceConstraints,
@@ -76,17 +80,29 @@ impl Sweeper {
     fn new(n: usize, solver: Solver, threads: u32, forces: bool) -> Self {
         let (mut points, mut set) = cloth_stage(n, solver);
         set.set_forces(forces);
-        let mut ctx = StepContext::new(1.0 / 60.0, 1, 1, vec2(0.0, -9.81));
+        let mut ctx = StepContext::new(1.0 / 60.0, 1, ITERATIONS, vec2(0.0, -9.81));
         ctx.threads = threads;
         integrate::predict(&mut points, ctx.dt, 0.0, ctx.gravity, Damping::NONE);
-        let mut view = PointsMut::from_slices(points.slices_mut());
-        set.begin_substep(&mut view, &ctx);
-        Sweeper { points, set, ctx }
+        let mut s = Sweeper { points, set, ctx };
+        s.substep();
+        s
     }
 
+    /// One of a substep's later sweeps (the first, which also stores the start offsets,
+    /// ran in `new`).
     fn sweep(&mut self) {
         let mut view = PointsMut::from_slices(self.points.slices_mut());
-        self.set.solve(&mut view, &self.ctx);
+        self.set.solve(&mut view, &self.ctx.at(0, 1));
+    }
+
+    /// A whole substep's work for the stage: its start, then [`ITERATIONS`] sweeps. The
+    /// start positions stay as they are, so it sweeps the same sagging cloth every time.
+    fn substep(&mut self) {
+        let mut view = PointsMut::from_slices(self.points.slices_mut());
+        self.set.begin_substep(&mut view, &self.ctx);
+        for k in 0..ITERATIONS {
+            self.set.solve(&mut view, &self.ctx.at(0, k));
+        }
     }
 }
 
@@ -152,7 +168,9 @@ fn benches(c: &mut Criterion) {
 }
 
 fn summary() {
-    println!("\nsummary (medians of 15 batches; ns per projection):");
+    println!(
+        "\nsummary (medians of 15 batches; ns per projection; verlet in substeps of 7 sweeps, one of its later sweeps unless said):"
+    );
     assert!(
         yardstick::Yardstick::vector_matches_portable(33),
         "the yardstick's vector sweep must give the portable sweep's bits"
@@ -169,6 +187,8 @@ fn summary() {
         let two = pool(2);
         let mut s = Sweeper::new(n, Solver::Coloured, 1, false);
         let e1 = per(median(15, inner, || s.sweep()));
+        let whole = median(15, (inner / 7).max(1), || s.substep());
+        let w1 = per(whole) / ITERATIONS as f64;
         let mut s2 = Sweeper::new(n, Solver::Coloured, 2, false);
         let e2 = per(in_pool(&two, inner, || s2.sweep()));
         let mut f = Sweeper::new(n, Solver::Coloured, 1, true);
@@ -189,6 +209,10 @@ fn summary() {
             f1 / yv
         );
         println!(
+            "  a whole substep of {ITERATIONS} sweeps, its start and its first sweep (which stores the start offsets) included: {w1:.3} per projection, {:.2}x the lean yardstick's",
+            w1 / yl
+        );
+        println!(
             "  2 threads over 1: {:.2}x the speed ({:.2}x with force output on)",
             e1 / e2,
             f1 / f2
@@ -198,9 +222,10 @@ fn summary() {
             let seed =
                 median(15, 4, || w.step(1.0 / 60.0)).as_secs_f64() * 1e9 / w.projections() as f64;
             println!(
-                "  seed design: {seed:.3} ns per projection; verlet coloured on one thread does {:.1}x its projections per second ({:.1}x with force output on)",
+                "  seed design: {seed:.3} ns per projection; verlet coloured on one thread does {:.1}x its projections per second ({:.1}x with force output on; {:.1}x over whole substeps)",
                 seed / e1,
-                seed / f1
+                seed / f1,
+                seed / w1
             );
         }
     }

@@ -49,7 +49,7 @@
 
 use std::ops::Range;
 
-use verlet_core::PointsMut;
+use verlet_core::{PointsMut, StepContext};
 
 use crate::Projection;
 use crate::distance::MIN_LENGTH;
@@ -61,13 +61,17 @@ use crate::kernel::{PBD, SHAKE, XPBD, project};
 const MIN_RUN: usize = 4;
 
 /// The order of a sweep's projections (each gives the same bits).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Order {
     /// By frontier for a set beyond the cache, else colour by colour.
     Auto,
     /// Colour by colour (across threads where a colour is large).
     #[cfg_attr(not(test), allow(dead_code))]
     Colours,
+    /// Colour by colour, every sweep forming its start offsets, as a large set with few
+    /// sweeps a substep does ([`ColourLayout::store_offsets`]).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Formed,
     /// By frontier, this many points at a time.
     #[cfg_attr(not(test), allow(dead_code))]
     Frontier(u32),
@@ -78,6 +82,12 @@ enum Order {
 /// Below it the data stays cached anyway, and the frontier's restarts cost more than they
 /// save (a 512 x 512 cloth, half this size, swept 12 % slower by it).
 const FRONTIER_MIN: usize = 1 << 20;
+
+/// A set of at least this many constraints, with at most two sweeps a substep, forms its
+/// start offsets in every sweep instead of storing them in the first: a 512 x 512 cloth
+/// (523,264 links, more than the last-level cache holds with its points) and not a
+/// 256 x 256 one (130,560 links).
+const FORM_MIN: usize = 1 << 18;
 
 /// The most colours, over all its sweeps, one [`frontier`] carries.
 const MAX_LAGS: usize = 128;
@@ -150,6 +160,9 @@ pub(crate) struct ColourLayout {
     /// Whether zeroing this substep's multipliers is owed to the first sweep, which zeroes
     /// them a chunk at a time as it reaches them, instead of in a pass of its own.
     pub owed: bool,
+    /// Whether this substep's first sweep stored the start offsets, for the later ones to
+    /// read.
+    pub stored: bool,
 }
 
 impl ColourLayout {
@@ -214,6 +227,7 @@ impl ColourLayout {
                 .unwrap_or(0),
             extent: points as u32,
             owed: false,
+            stored: false,
             s0: [vec![0.0; n], vec![0.0; n]],
         };
         for (s, &k) in order.iter().enumerate() {
@@ -331,6 +345,7 @@ impl ColourLayout {
             let slots = (0, self.a.len() as u32);
             // SAFETY: the multipliers are this layout's own, one per slot.
             unsafe { zero_multipliers(&self.segments, self.lambda.as_mut_ptr(), slots, forces) }
+            self.stored = true;
             let p = points.parts();
             for t in 0..self.a.len() {
                 let (i, j) = (self.a[t] as usize, self.b[t] as usize);
@@ -352,33 +367,41 @@ impl ColourLayout {
         }
     }
 
-    /// `sweeps` colour-by-colour sweeps, one after another. A set the frontier sweeps
-    /// carries them all on one frontier where it can ([`frontier`]).
-    #[allow(clippy::too_many_arguments)]
+    /// `sweeps` colour-by-colour sweeps, one after another, of a substep with
+    /// `ctx.iterations` sweeps in all. A set the frontier sweeps carries them all on one
+    /// frontier where it can ([`frontier`]).
     pub fn sweep(
         &mut self,
         points: &mut PointsMut<'_>,
         projection: Projection,
-        inv_dt2: f32,
-        threads: u32,
+        ctx: &StepContext,
         forces: bool,
         sweeps: u32,
     ) {
         let kernel = Kernel::pick(projection);
-        self.sweep_with(
-            kernel,
-            points,
-            (inv_dt2, threads, forces),
-            Order::Auto,
-            sweeps,
-        );
+        let how = Sweep {
+            inv_dt2: ctx.inv_dt2,
+            threads: ctx.threads,
+            forces,
+            iterations: ctx.iterations,
+        };
+        self.sweep_with(kernel, points, how, Order::Auto, sweeps);
+    }
+
+    /// Whether the substep's first sweep should store the start offsets it forms, for the
+    /// later sweeps to read: not for a set the frontier sweeps (`frontier`), whose later
+    /// sweeps find the start positions cached, nor for a set of [`FORM_MIN`] links or more
+    /// with at most two sweeps a substep, where the stores and rereads would cost more
+    /// than the loads they save.
+    fn store_offsets(&self, frontier: bool, iterations: u32) -> bool {
+        !frontier && (self.a.len() < FORM_MIN || iterations > 2)
     }
 
     fn sweep_with(
         &mut self,
         kernel: Kernel,
         points: &mut PointsMut<'_>,
-        (inv_dt2, threads, forces): (f32, u32, bool),
+        how: Sweep,
         order: Order,
         sweeps: u32,
     ) {
@@ -396,16 +419,25 @@ impl ColourLayout {
             let mut left = sweeps;
             while left > 0 {
                 let now = left.min(together);
-                self.sweep_with(kernel, points, (inv_dt2, threads, forces), order, now);
+                self.sweep_with(kernel, points, how, order, now);
                 left -= now;
             }
             return;
         }
+        let Sweep {
+            inv_dt2,
+            threads,
+            forces,
+            iterations,
+        } = how;
         let owed = std::mem::take(&mut self.owed);
-        let offsets = match (step, owed) {
-            (Some(_), _) => Offsets::Form,
-            (None, true) => Offsets::Store,
-            (None, false) => Offsets::Read,
+        if owed {
+            self.stored = order != Order::Formed && self.store_offsets(step.is_some(), iterations);
+        }
+        let offsets = match (self.stored, owed) {
+            (false, _) => Offsets::Form,
+            (true, true) => Offsets::Store,
+            (true, false) => Offsets::Read,
         };
         let p = points.parts();
         let raw = Raw {
@@ -793,6 +825,16 @@ struct Params<'a> {
     forces: bool,
     /// Where the start offsets come from.
     offsets: Offsets,
+}
+
+/// What a sweep needs to know of its substep.
+#[derive(Clone, Copy)]
+struct Sweep {
+    inv_dt2: f32,
+    threads: u32,
+    forces: bool,
+    /// Sweeps in the substep.
+    iterations: u32,
 }
 
 /// Where a sweep gets each link's start offset `start(b) - start(a)` (see the module docs).
@@ -1360,6 +1402,16 @@ unsafe fn gather<const MODE: u8>(p: &Params<'_>, raw: &Raw, s: usize, n: usize) 
 mod tests {
     use super::*;
 
+    /// A sweep of a substep of many iterations, on one thread.
+    fn how(forces: bool) -> Sweep {
+        Sweep {
+            inv_dt2: 3600.0,
+            threads: 1,
+            forces,
+            iterations: 8,
+        }
+    }
+
     /// The index of row `r`, column `c` of a grid `w` wide in the cloth layout: each row's
     /// even columns, then its odd ones.
     fn cloth_index(w: u32, r: u32, c: u32) -> u32 {
@@ -1532,7 +1584,7 @@ mod tests {
             let mut view = PointsMut::from_slices(p.slices_mut());
             l.begin_substep(&mut view, kernel.mode == SHAKE);
             for _ in 0..3 {
-                l.sweep_with(kernel, &mut view, (3600.0, 1, forces), Order::Auto, 1);
+                l.sweep_with(kernel, &mut view, how(forces), Order::Auto, 1);
             }
             let s = p.slices();
             let mut bits: Vec<u32> = s.vx.iter().chain(s.vy).map(|v| v.to_bits()).collect();
@@ -1639,12 +1691,16 @@ mod tests {
                     // offsets stored in a pass of their own.
                     l.settle(&mut view, forces);
                 }
-                let order = step.map_or(Order::Colours, Order::Frontier);
+                let order = match step {
+                    Some(0) => Order::Formed,
+                    Some(step) => Order::Frontier(step),
+                    None => Order::Colours,
+                };
                 if together {
-                    l.sweep_with(kernel, &mut view, (3600.0, 1, forces), order, sweeps);
+                    l.sweep_with(kernel, &mut view, how(forces), order, sweeps);
                 } else {
                     for _ in 0..sweeps {
-                        l.sweep_with(kernel, &mut view, (3600.0, 1, forces), order, 1);
+                        l.sweep_with(kernel, &mut view, how(forces), order, 1);
                     }
                 }
                 let s = p.slices();
@@ -1661,7 +1717,8 @@ mod tests {
                 let plain = run(None, false, forces, (sweeps, false));
                 let owed = run(None, true, forces, (sweeps, false));
                 assert_eq!(owed, plain, "scrambled {scrambled}, forces {forces}, owed");
-                for step in [1, 7, 64, 1000, 1 << 20] {
+                // Step 0: colour by colour, the offsets formed in every sweep.
+                for step in [0, 1, 7, 64, 1000, 1 << 20] {
                     for (owed, together) in [(false, false), (true, false), (true, true)] {
                         let frontier = run(Some(step), owed, forces, (sweeps, together));
                         assert_eq!(

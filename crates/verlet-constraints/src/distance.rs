@@ -880,9 +880,7 @@ impl Stage for DistanceConstraints {
             (Solver::Direct, Projection::Pbd) => self.direct::<PBD>(points, h2),
             (Solver::Direct, Projection::Xpbd) => self.direct::<XPBD>(points, h2),
             (Solver::Direct, Projection::Shake) => self.direct::<SHAKE>(points, h2),
-            (Solver::Coloured, p) => self
-                .colours
-                .sweep(points, p, h2, ctx.threads, self.forces, 1),
+            (Solver::Coloured, p) => self.colours.sweep(points, p, ctx, self.forces, 1),
         }
     }
 
@@ -895,9 +893,8 @@ impl Stage for DistanceConstraints {
             }
             return;
         }
-        let (p, h2, threads) = (self.projection, ctx.inv_dt2, ctx.threads);
-        self.colours
-            .sweep(points, p, h2, threads, self.forces, iterations);
+        let (p, forces) = (self.projection, self.forces);
+        self.colours.sweep(points, p, ctx, forces, iterations);
     }
 
     /// The largest `|length - rest|` over the set, in m.
