@@ -18,6 +18,7 @@ use report::median;
 use criterion::{Criterion, Throughput};
 use verlet::constraints::{DistanceConstraints, Link, Projection, Solver};
 use verlet::prelude::*;
+use verlet::world::PARALLEL_MIN_POINTS;
 use verlet::{PointStorage, Points, PointsMut, integrate};
 
 /// A cloth of `n` x `n` points in the layout of `scene::cloth`, with its links in one set.
@@ -112,12 +113,22 @@ fn seed_cloth(n: usize) -> seed::SeedWorld {
     w
 }
 
-/// The median time of `sweep` in `pool`, all 15 batches in one `install`, as a world steps
-/// inside its pool, after one sweep in an `install` of its own: in some runs the first
-/// `install` into a fresh pool ran a whole measurement with its second thread asleep.
-fn in_pool(pool: &rayon::ThreadPool, inner: usize, mut sweep: impl FnMut() + Send) -> Duration {
-    pool.install(&mut sweep);
-    pool.install(|| median(15, inner, sweep))
+/// The median time of `work` on a world's threads, as a world of `points` points steps:
+/// below [`PARALLEL_MIN_POINTS`] on the calling thread, which is where a world steps so
+/// few points; above, in `pool`, all 15 batches in one `install`, as a world steps inside
+/// its pool, after one run in an `install` of its own (in some runs the first `install`
+/// into a fresh pool ran a whole measurement with its second thread asleep).
+fn in_pool(
+    pool: &rayon::ThreadPool,
+    points: usize,
+    inner: usize,
+    mut work: impl FnMut() + Send,
+) -> Duration {
+    if points < PARALLEL_MIN_POINTS {
+        return median(15, inner, work);
+    }
+    pool.install(&mut work);
+    pool.install(|| median(15, inner, work))
 }
 
 fn pool(threads: usize) -> rayon::ThreadPool {
@@ -145,9 +156,14 @@ fn benches(c: &mut Criterion) {
         let mut s2 = Sweeper::new(n, Solver::Coloured, 2, false);
         two.install(|| s2.sweep());
         g.bench_function("verlet coloured, 2 threads", |b| {
-            // Inside the pool for the whole measurement, as a world steps inside its pool:
-            // a hop into the pool per sweep would be timed too.
-            two.install(|| b.iter(|| s2.sweep()))
+            // Where a world of this many points steps: on the calling thread below
+            // PARALLEL_MIN_POINTS, else inside the pool for the whole measurement (a hop
+            // into the pool per sweep would be timed too).
+            if n * n < PARALLEL_MIN_POINTS {
+                b.iter(|| s2.sweep())
+            } else {
+                two.install(|| b.iter(|| s2.sweep()))
+            }
         });
         let mut f = Sweeper::new(n, Solver::Coloured, 1, true);
         g.bench_function("verlet coloured, forces on, 1 thread", |b| {
@@ -190,11 +206,11 @@ fn summary() {
         let whole = median(15, (inner / 7).max(1), || s.substep());
         let w1 = per(whole) / ITERATIONS as f64;
         let mut s2 = Sweeper::new(n, Solver::Coloured, 2, false);
-        let e2 = per(in_pool(&two, inner, || s2.sweep()));
+        let e2 = per(in_pool(&two, n * n, inner, || s2.sweep()));
         let mut f = Sweeper::new(n, Solver::Coloured, 1, true);
         let f1 = per(median(15, inner, || f.sweep()));
         let mut f2 = Sweeper::new(n, Solver::Coloured, 2, true);
-        let f2 = per(in_pool(&two, inner, || f2.sweep()));
+        let f2 = per(in_pool(&two, n * n, inner, || f2.sweep()));
         let mut gs = Sweeper::new(n, Solver::GaussSeidel, 1, false);
         let eg = per(median(15, inner, || gs.sweep()));
         println!(

@@ -49,6 +49,7 @@
 
 use std::ops::Range;
 
+use verlet_core::column::Column;
 use verlet_core::{PointsMut, StepContext};
 
 use crate::Projection;
@@ -139,15 +140,15 @@ pub(crate) struct Batch {
 pub(crate) struct ColourLayout {
     pub a: Vec<u32>,
     pub b: Vec<u32>,
-    pub rest: Vec<f32>,
-    pub compliance: Vec<f32>,
-    pub stiffness: Vec<f32>,
-    pub lambda: Vec<f32>,
+    pub rest: Column,
+    pub compliance: Column,
+    pub stiffness: Column,
+    pub lambda: Column,
     /// SHAKE only: unit gradient `a -> b` at the start of the substep.
     pub grad0: Vec<[f32; 2]>,
     /// `start(b) - start(a)` of every slot, this substep, as the substep's first sweep
     /// stored them (see the module docs), x then y.
-    pub s0: [Vec<f32>; 2],
+    pub s0: [Column; 2],
     /// Constraint id -> slot.
     pub slot_of: Vec<u32>,
     pub segments: Vec<Segment>,
@@ -215,7 +216,7 @@ impl ColourLayout {
             rest: order.iter().map(|&k| rest[k as usize]).collect(),
             compliance: order.iter().map(|&k| compliance[k as usize]).collect(),
             stiffness: order.iter().map(|&k| stiffness[k as usize]).collect(),
-            lambda: vec![0.0; n],
+            lambda: Column::zeros(n),
             grad0: vec![[0.0; 2]; n],
             slot_of: vec![0; n],
             segments: Vec::new(),
@@ -228,7 +229,7 @@ impl ColourLayout {
             extent: points as u32,
             owed: false,
             stored: false,
-            s0: [vec![0.0; n], vec![0.0; n]],
+            s0: [Column::zeros(n), Column::zeros(n)],
         };
         for (s, &k) in order.iter().enumerate() {
             out.slot_of[k as usize] = s as u32;

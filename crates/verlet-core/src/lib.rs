@@ -54,7 +54,7 @@
 
 #![deny(missing_docs)]
 
-mod column;
+pub mod column;
 pub mod damping;
 pub mod error;
 pub mod integrate;
