@@ -34,9 +34,11 @@
 //! points' start positions as it projects the link, and stores it; the later sweeps read
 //! the stored offsets, two loads instead of four. A set the frontier sweeps forms them in
 //! every sweep and stores none: its later sweeps find the start positions still cached,
-//! and storing would send 16 bytes a link through memory every substep (`Offsets`). The
-//! multipliers go back to zero a chunk of slots at a time, in the substep's first sweep,
-//! just before the chunk is projected (`owed_chunk`).
+//! and storing would send 16 bytes a link through memory every substep. So does a set too
+//! large for the cache with at most two sweeps a substep, where one sweep's loads saved
+//! do not pay for the stores (`ColourLayout::store_offsets`, `Offsets`). The multipliers
+//! go back to zero a chunk of slots at a time, in the substep's first sweep, just before
+//! the chunk is projected (`owed_chunk`).
 //!
 //! Large colours are shared by a team of threads (rayon) that claim chunks of a colour and
 //! meet at a barrier before the next (`team_sweep`). Each thread writes only points of
