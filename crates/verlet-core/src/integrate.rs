@@ -187,7 +187,7 @@ pub fn commit<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
 /// coloured solver stepped in 6.2 µs instead of 4.9). The flush moves a point by less than
 /// 1e-18 m. It is an ordinary comparison, not the CPU's flush-to-zero mode, so every
 /// target and thread gives the same bits. The world commits this way on the last substep
-/// of every 16th step: in every commit the flush made integration 38 % slower
+/// of every 16th step: in every commit the flush makes predict and commit 4–9 % slower
 /// (`cargo bench --bench integration`).
 pub fn commit_flush<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
     commit_slices::<true, false>(points.slices_mut(), h, &Kick::NONE)
