@@ -135,6 +135,8 @@ fn a_lone_cloth_carries_its_iterations_on_one_frontier_with_the_bits_of_one_each
     let one_each = run(1, false);
     assert_eq!(run(1, true), one_each, "one thread");
     assert_eq!(run(2, true), one_each, "two threads");
+    assert_eq!(run(2, false), one_each, "two threads, one sweep a call");
+    assert_eq!(run(3, true), one_each, "three threads");
 }
 
 #[test]

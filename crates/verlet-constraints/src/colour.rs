@@ -520,9 +520,9 @@ impl ColourLayout {
 /// needs every slot coloured, without an overflow batch, and at most [`MAX_LAGS`] colours
 /// over all the sweeps.
 ///
-/// A colour's share of one step is split across `threads` threads when it is large enough,
-/// as a whole colour is in the colour-by-colour sweep. With `owed`, each share of the first
-/// sweep first zeroes its slots' multipliers (the substep's first sweep).
+/// On more than one thread a team shares out each share's chunks ([`frontier_team`]). With
+/// `owed`, each share of the first sweep first zeroes its slots' multipliers (the substep's
+/// first sweep).
 ///
 /// # Safety
 /// As [`Kernel::segments`].
@@ -538,73 +538,144 @@ unsafe fn frontier(
     let colours = batches.iter().take_while(|b| !b.sequential).count();
     let lags = colours * sweeps as usize;
     debug_assert!(sweeps == 1 || (colours == batches.len() && lags <= MAX_LAGS));
-    let mut done = [0u32; MAX_LAGS];
-    for (v, d) in done.iter_mut().enumerate().take(lags) {
-        *d = batches[v % colours].slots.start;
-    }
-    let mut front = 0u64;
-    loop {
-        front += step as u64;
-        let mut finished = true;
-        for (c, b) in batches[..colours].iter().cycle().take(lags).enumerate() {
-            let owed = owed && c < colours;
-            let limit = front as i64 - c as i64 * span as i64;
-            let (from, end) = (done[c], b.slots.end);
-            if from < end && limit > 0 {
-                let ahead = &p.a[from as usize..end as usize];
-                let to = from + ahead.partition_point(|&a| (a as i64) < limit) as u32;
-                if to > from {
-                    let segs = &segments[b.segments.start as usize..b.segments.end as usize];
-                    // SAFETY: the caller's contract.
-                    unsafe { colour_share(kernel, p, raw, segs, (from, to), (threads, owed)) };
-                    done[c] = to;
-                }
-            }
-            finished &= done[c] == end;
-        }
-        if finished {
-            break;
-        }
-    }
-    for b in &batches[colours..] {
+    // Slots `from..to` of the `c`th colour over all the sweeps.
+    let project = |c: usize, from: u32, to: u32| {
+        let b = &batches[c % colours];
         let segs = &segments[b.segments.start as usize..b.segments.end as usize];
-        let slots = (b.slots.start, b.slots.end);
-        // SAFETY: the caller's contract.
-        unsafe { colour_share(kernel, p, raw, segs, slots, (1, owed)) };
-    }
-}
-
-/// Projects slots `lo..hi` of one colour's `segments`, split across `threads` threads when
-/// there are enough of them to be worth a fork; with `owed`, each share first zeroes its
-/// slots' multipliers.
-///
-/// # Safety
-/// As [`Kernel::segments`]; with `threads > 1` the slots must be of one colour (no two
-/// share a point).
-unsafe fn colour_share(
-    kernel: Kernel,
-    p: &Params<'_>,
-    raw: &Raw,
-    segments: &[Segment],
-    (lo, hi): (u32, u32),
-    (threads, owed): (u32, bool),
-) {
-    let share = |segs: &[Segment], from: u32, to: u32| {
-        // SAFETY: passed on from the caller; each share has slots of its own.
+        // SAFETY: the caller's contract; the schedule hands out each slot once a sweep.
         unsafe {
-            if owed {
+            if owed && c < colours {
                 owed_chunk(kernel, p, raw, segs, (from, to))
             } else {
                 kernel.segments(p, raw, segs, from, to)
             }
         }
     };
-    if parallel_worth_it((hi - lo) as usize, threads) {
-        #[cfg(feature = "parallel")]
-        split_across_threads(segments, lo, hi, threads as usize, &share);
+    let plan = Plan {
+        a: p.a,
+        batches,
+        colours,
+        lags,
+        span,
+        step,
+    };
+    #[cfg(feature = "parallel")]
+    if threads > 1 {
+        frontier_team(&plan, &project, threads);
     } else {
-        share(segments, lo, hi);
+        plan.walk(project);
     }
+    #[cfg(not(feature = "parallel"))]
+    {
+        let _ = threads;
+        plan.walk(project);
+    }
+    for b in &batches[colours..] {
+        let segs = &segments[b.segments.start as usize..b.segments.end as usize];
+        // SAFETY: the caller's contract.
+        unsafe {
+            if owed {
+                owed_chunk(kernel, p, raw, segs, (b.slots.start, b.slots.end))
+            } else {
+                kernel.segments(p, raw, segs, b.slots.start, b.slots.end)
+            }
+        }
+    }
+}
+
+/// The schedule of a [`frontier`] sweep.
+struct Plan<'a> {
+    a: &'a [u32],
+    batches: &'a [Batch],
+    colours: usize,
+    /// Colours over all the sweeps the frontier carries.
+    lags: usize,
+    span: u32,
+    step: u32,
+}
+
+impl Plan<'_> {
+    /// Hands every share of the schedule to `each(c, from, to)`, in order: at each `step`
+    /// points of frontier, the `c`th colour over all the sweeps gets its slots `from..to`
+    /// whose first point lies below the frontier less `c * span`.
+    fn walk(&self, mut each: impl FnMut(usize, u32, u32)) {
+        let Plan {
+            a,
+            batches,
+            colours,
+            lags,
+            span,
+            step,
+        } = *self;
+        let mut done = [0u32; MAX_LAGS];
+        for (v, d) in done.iter_mut().enumerate().take(lags) {
+            *d = batches[v % colours].slots.start;
+        }
+        let mut front = 0u64;
+        loop {
+            front += step as u64;
+            let mut finished = true;
+            for (c, b) in batches[..colours].iter().cycle().take(lags).enumerate() {
+                let limit = front as i64 - c as i64 * span as i64;
+                let (from, end) = (done[c], b.slots.end);
+                if from < end && limit > 0 {
+                    let ahead = &a[from as usize..end as usize];
+                    let to = from + ahead.partition_point(|&x| (x as i64) < limit) as u32;
+                    if to > from {
+                        each(c, from, to);
+                        done[c] = to;
+                    }
+                }
+                finished &= done[c] == end;
+            }
+            if finished {
+                break;
+            }
+        }
+    }
+}
+
+/// The frontier's schedule on a team of `threads` threads. Every member walks the same
+/// schedule; each share is cut into chunks of [`CHUNK`] slots, numbered across the whole
+/// schedule, which the members claim in turn. A member that claims a chunk of a share first
+/// waits until every chunk of the shares before it is finished, so the shares run in the
+/// schedule's order, as on one thread, and only the chunks of one share, of one colour and
+/// so of disjoint points, run at once. A member waits only on chunks already claimed, as
+/// [`verlet_core::parallel::team`] asks; one that starts late walks past the shares the
+/// others have taken.
+#[cfg(feature = "parallel")]
+fn frontier_team(plan: &Plan<'_>, project: &(impl Fn(usize, u32, u32) + Sync), threads: u32) {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    let (claimed, finished) = (AtomicU32::new(0), AtomicU32::new(0));
+    let member = |_| {
+        // The number of the share's first chunk.
+        let mut base = 0u32;
+        plan.walk(|c, from, to| {
+            let n = (to - from).div_ceil(CHUNK);
+            loop {
+                let k = claimed.load(Ordering::Relaxed);
+                if k >= base + n {
+                    break;
+                }
+                if claimed
+                    .compare_exchange_weak(k, k + 1, Ordering::Relaxed, Ordering::Relaxed)
+                    .is_err()
+                {
+                    continue;
+                }
+                // Every chunk before `base` is claimed (this member passed them, or claimed
+                // past them): wait for them to finish.
+                while finished.load(Ordering::Acquire) < base {
+                    std::hint::spin_loop();
+                }
+                let lo = from + (k - base) * CHUNK;
+                project(c, lo, to.min(lo + CHUNK));
+                finished.fetch_add(1, Ordering::Release);
+            }
+            base += n;
+        });
+    };
+    verlet_core::parallel::team(threads, &member);
 }
 
 /// Zeroes the multipliers of slots `lo..hi` of `segments` ([`zero_multipliers`]), then
@@ -667,11 +738,6 @@ unsafe fn zero_multipliers(
 #[cfg(feature = "parallel")]
 fn parallel_worth_it(size: usize, threads: u32) -> bool {
     threads > 1 && size >= PARALLEL_MIN
-}
-
-#[cfg(not(feature = "parallel"))]
-fn parallel_worth_it(_: usize, _: u32) -> bool {
-    false
 }
 
 /// Slots a member of a [`team_sweep`] claims at a time, and the slots a substep's first
@@ -770,29 +836,6 @@ fn claim(claimed: &std::sync::atomic::AtomicU64, n: u32, back: bool) -> Option<u
             Err(actual) => now = actual,
         }
     }
-}
-
-/// Runs `each` over the slots `lo..hi` of one colour's `segments`, split in halves across
-/// `threads` threads with `rayon::join` (its jobs live on the stack: nothing is allocated).
-/// `each` gets the segments clipped to its share.
-#[cfg(feature = "parallel")]
-fn split_across_threads(
-    segments: &[Segment],
-    lo: u32,
-    hi: u32,
-    threads: usize,
-    each: &(impl Fn(&[Segment], u32, u32) + Sync),
-) {
-    if threads <= 1 || hi - lo < 2 * MIN_RUN as u32 {
-        each(segments, lo, hi);
-        return;
-    }
-    let left = threads / 2;
-    let mid = lo + ((hi - lo) as u64 * left as u64 / threads as u64) as u32;
-    rayon::join(
-        || split_across_threads(segments, lo, mid, left, each),
-        || split_across_threads(segments, mid, hi, threads - left, each),
-    );
 }
 
 /// Shared pointers into the point and multiplier arrays, for threads that write disjoint
