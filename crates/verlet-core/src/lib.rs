@@ -28,7 +28,8 @@
 //! floats of position and two of inverse mass and touches nothing else. The
 //! [`PointStorage`] trait hands all the arrays out in one borrow, disjoint, so solver code
 //! reads masses while it writes positions without fighting the borrow checker, and a game
-//! with particle arrays of its own can implement it and use every stage on them.
+//! with particle arrays of its own can implement it and use every stage on them. Each array
+//! is a [`column::Column`], which starts on a cache line whatever the heap did before.
 //!
 //! **Summed-form Verlet.** The state is position plus displacement rather than position
 //! plus previous position (see [`points`] for the reasoning): the same scheme, with the
@@ -41,7 +42,11 @@
 //! a user's own crate all implement the same trait and plug into the world the same way.
 //! Each substep calls [`Stage::begin_substep`] (reset multipliers, read start-of-substep
 //! gradients), [`Stage::solve`] once per iteration, and [`Stage::end_substep`]
-//! (velocity-level work), so PBD, XPBD and SHAKE-style projections all fit.
+//! (velocity-level work), so PBD, XPBD and SHAKE-style projections all fit. Two optional
+//! methods let a world do less: [`Stage::has_velocity_work`] (without it anywhere, a
+//! substep's commit and the next prediction share one pass) and
+//! [`Stage::solve_iterations`] (a world's only stage gets all of a substep's iterations
+//! at once).
 //!
 //! **Damping per second.** [`Damping`] is a rate, so one setting decays the same amount per
 //! second at any frame rate.
