@@ -559,16 +559,10 @@ unsafe fn frontier(
         span,
         step,
     };
-    #[cfg(feature = "parallel")]
-    if threads > 1 {
-        frontier_team(&plan, &project, threads);
-    } else {
-        plan.walk(project);
-    }
-    #[cfg(not(feature = "parallel"))]
-    {
-        let _ = threads;
-        plan.walk(project);
+    match threads {
+        #[cfg(feature = "parallel")]
+        2.. => frontier_team(&plan, &project, threads),
+        _ => plan.walk(project),
     }
     for b in &batches[colours..] {
         let segs = &segments[b.segments.start as usize..b.segments.end as usize];

@@ -141,15 +141,6 @@ struct Kick {
 }
 
 impl Kick {
-    /// For a commit that predicts nothing after it.
-    const NONE: Kick = Kick {
-        h: 0.0,
-        h_avg: 0.0,
-        decay: 0.0,
-        g: [0.0; 2],
-        forces: false,
-    };
-
     /// The prediction of `next` after a substep of length `h`.
     fn next(h: f32, next: NextSubstep) -> Self {
         Kick::new(next.h, h, next.gravity, next.damping, next.forces)
@@ -174,7 +165,7 @@ impl Kick {
 /// never committed: that point keeps its position and comes to rest. Returns how many
 /// points were repaired that way, which the world reports in its stats.
 pub fn commit<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
-    commit_slices::<false, false>(points.slices_mut(), h, &Kick::NONE)
+    commit_slices::<false>(points.slices_mut(), h, None)
 }
 
 /// [`commit`], and every committed position, velocity and residual smaller than [`TINY`]
@@ -190,7 +181,7 @@ pub fn commit<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
 /// of every 16th step: in every commit the flush makes predict and commit 4–9 % slower
 /// (`cargo bench --bench integration`).
 pub fn commit_flush<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
-    commit_slices::<true, false>(points.slices_mut(), h, &Kick::NONE)
+    commit_slices::<true>(points.slices_mut(), h, None)
 }
 
 /// The substep [`commit_predict`] predicts.
@@ -218,14 +209,14 @@ pub fn commit_predict<S: PointStorage + ?Sized>(
     h: f32,
     next: NextSubstep,
 ) -> usize {
-    commit_slices::<false, true>(points.slices_mut(), h, &Kick::next(h, next))
+    commit_slices::<false>(points.slices_mut(), h, Some(&Kick::next(h, next)))
 }
 
 /// [`commit`] split across `threads` threads of the current rayon pool when there are
 /// enough points to pay for it; the same result for any `threads`.
 #[cfg(feature = "parallel")]
 pub fn commit_parallel<S: PointStorage + ?Sized>(points: &mut S, h: f32, threads: u32) -> usize {
-    commit_in_parts::<false, false>(points.slices_mut(), h, &Kick::NONE, threads)
+    commit_in_parts::<false>(points.slices_mut(), h, None, threads)
 }
 
 /// [`commit_flush`] split across `threads` threads of the current rayon pool when there
@@ -236,7 +227,7 @@ pub fn commit_flush_parallel<S: PointStorage + ?Sized>(
     h: f32,
     threads: u32,
 ) -> usize {
-    commit_in_parts::<true, false>(points.slices_mut(), h, &Kick::NONE, threads)
+    commit_in_parts::<true>(points.slices_mut(), h, None, threads)
 }
 
 /// [`commit_predict`] split across `threads` threads of the current rayon pool when there
@@ -248,20 +239,20 @@ pub fn commit_predict_parallel<S: PointStorage + ?Sized>(
     next: NextSubstep,
     threads: u32,
 ) -> usize {
-    commit_in_parts::<false, true>(points.slices_mut(), h, &Kick::next(h, next), threads)
+    commit_in_parts::<false>(points.slices_mut(), h, Some(&Kick::next(h, next)), threads)
 }
 
 #[cfg(feature = "parallel")]
-fn commit_in_parts<const FLUSH: bool, const PREDICT: bool>(
+fn commit_in_parts<const FLUSH: bool>(
     s: PointSlicesMut<'_>,
     h: f32,
-    next: &Kick,
+    next: Option<&Kick>,
     threads: u32,
 ) -> usize {
     let repaired = std::sync::atomic::AtomicUsize::new(0);
     let count = |s: PointSlicesMut<'_>| {
         repaired.fetch_add(
-            commit_slices::<FLUSH, PREDICT>(s, h, next),
+            commit_slices::<FLUSH>(s, h, next),
             std::sync::atomic::Ordering::Relaxed,
         );
     };
@@ -269,19 +260,15 @@ fn commit_in_parts<const FLUSH: bool, const PREDICT: bool>(
     repaired.into_inner()
 }
 
-/// Commits a substep of length `h`: with `FLUSH`, tiny values go to zero; with `PREDICT`,
-/// each block of points is then predicted for the next substep with `next`.
-fn commit_slices<const FLUSH: bool, const PREDICT: bool>(
-    s: PointSlicesMut<'_>,
-    h: f32,
-    next: &Kick,
-) -> usize {
+/// Commits a substep of length `h`: with `FLUSH`, tiny values go to zero; with a `next`
+/// prediction, each block of points is then predicted for the next substep.
+fn commit_slices<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32, next: Option<&Kick>) -> usize {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
-        return unsafe { commit_avx2::<FLUSH, PREDICT>(s, h, next) };
+        return unsafe { commit_avx2::<FLUSH>(s, h, next) };
     }
-    commit_loop::<FLUSH, PREDICT>(s, h, next)
+    commit_loop::<FLUSH>(s, h, next)
 }
 
 /// [`commit_loop`] compiled for AVX2: the same operations in 8 lanes, so the same bits.
@@ -290,12 +277,12 @@ fn commit_slices<const FLUSH: bool, const PREDICT: bool>(
 /// The CPU has AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn commit_avx2<const FLUSH: bool, const PREDICT: bool>(
+unsafe fn commit_avx2<const FLUSH: bool>(
     s: PointSlicesMut<'_>,
     h: f32,
-    next: &Kick,
+    next: Option<&Kick>,
 ) -> usize {
-    commit_loop::<FLUSH, PREDICT>(s, h, next)
+    commit_loop::<FLUSH>(s, h, next)
 }
 
 /// The commit in blocks of [`COMMIT_BLOCK`] points. A block whose sums are all finite, as
@@ -305,11 +292,7 @@ unsafe fn commit_avx2<const FLUSH: bool, const PREDICT: bool>(
 /// loop was slower than the scalar one.) A block with a non-finite sum goes point by point
 /// and keeps the old position of each such point.
 #[inline(always)]
-fn commit_loop<const FLUSH: bool, const PREDICT: bool>(
-    mut s: PointSlicesMut<'_>,
-    h: f32,
-    next: &Kick,
-) -> usize {
+fn commit_loop<const FLUSH: bool>(mut s: PointSlicesMut<'_>, h: f32, next: Option<&Kick>) -> usize {
     let mut repaired = 0;
     while !s.is_empty() {
         let (block, rest) = s.split_at(COMMIT_BLOCK);
@@ -334,7 +317,7 @@ fn commit_loop<const FLUSH: bool, const PREDICT: bool>(
         } else {
             repaired += repair_block::<FLUSH>(six, h);
         }
-        if PREDICT {
+        if let Some(next) = next {
             predict_loop(
                 PointSlicesMut {
                     x,

@@ -673,33 +673,32 @@ impl World {
                         stage.solve_iterations(&mut view, &ctx, iterations)
                     });
                     iterations_run += iterations;
-                }
-                for iteration in (0..iterations).filter(|_| lone.is_none()) {
-                    let ctx = ctx.at(substep, iteration);
-                    for &pos in &self.active {
-                        let i = self.order[pos as usize] as usize;
-                        let stage = &mut self.stages[i].stage;
-                        clock.stage(&mut self.stats.stages[pos as usize], || {
-                            stage.solve(&mut view, &ctx)
-                        });
-                    }
-                    iterations_run += 1;
-                    if let Some(tol) = tolerance {
-                        let converged = self.active.iter().all(|&pos| {
+                } else {
+                    for iteration in 0..iterations {
+                        let ctx = ctx.at(substep, iteration);
+                        for &pos in &self.active {
                             let i = self.order[pos as usize] as usize;
-                            self.stages[i]
-                                .stage
-                                .residual(&view)
-                                .is_none_or(|r| r <= tol)
-                        });
-                        if converged {
-                            break;
+                            let stage = &mut self.stages[i].stage;
+                            clock.stage(&mut self.stats.stages[pos as usize], || {
+                                stage.solve(&mut view, &ctx)
+                            });
+                        }
+                        iterations_run += 1;
+                        if let Some(tol) = tolerance {
+                            let converged = self.active.iter().all(|&pos| {
+                                let i = self.order[pos as usize] as usize;
+                                self.stages[i]
+                                    .stage
+                                    .residual(&view)
+                                    .is_none_or(|r| r <= tol)
+                            });
+                            if converged {
+                                break;
+                            }
                         }
                     }
                 }
             }
-            // Every FLUSH_EVERY steps the last commit also flushes values too small to
-            // matter.
             let last = substep + 1 == substeps;
             self.last_h = h;
             if fuse && !last {
@@ -712,6 +711,8 @@ impl World {
                 repaired += clock.integrate(|| commit_predict(&mut self.points, h, next, threads));
                 continue;
             }
+            // Every FLUSH_EVERY steps the last commit also flushes values too small to
+            // matter.
             let flush = last && self.stats.steps.is_multiple_of(FLUSH_EVERY);
             repaired += clock.integrate(|| commit(&mut self.points, h, threads, flush));
             {
