@@ -117,4 +117,55 @@ fn steps_allocate_nothing_once_warm() {
             "{threads} thread(s): {during} allocations in 60 steps"
         );
     }
+    steps_with_bodies_asleep_allocate_nothing();
+}
+
+/// Two blobs on the ground, with sleeping on: one comes to rest, the other is kept
+/// swaying by a force.
+fn half_asleep() -> (World, std::ops::Range<usize>, usize) {
+    let mut w = World::new(WorldConfig {
+        damping: Damping::from_rate(2.0).unwrap(),
+        sleep: Some(Sleep::default()),
+        ..Default::default()
+    })
+    .unwrap();
+    let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
+    w.edit_stage(l.links, |d, _| d.set_solver(Solver::Coloured))
+        .unwrap();
+    l.add_ground(&mut w, 0.0, Material::new(0.3).unwrap())
+        .unwrap();
+    let spec = |x| BlobSpec::new(vec2(x, 0.32), 0.3, 24);
+    let resting = scene::blob(&mut w, l.links, l.areas, &spec(0.0)).unwrap();
+    let swaying = scene::blob(&mut w, l.links, l.areas, &spec(2.0)).unwrap();
+    (w, resting.points, swaying.points.start)
+}
+
+/// Part of the one test below: tests of one binary run at once, and would count each
+/// other's allocations.
+fn steps_with_bodies_asleep_allocate_nothing() {
+    let (mut w, resting, push) = half_asleep();
+    let sway = |k: usize| vec2(0.4 * (k as f32 * 0.05).sin(), 0.0);
+    // Until the resting blob sleeps, and a step beyond: the stages hear of it and build
+    // the awake sets they solve.
+    let mut k = 0;
+    while w.is_point_asleep(resting.start) != Some(true) {
+        w.apply_force(push, sway(k)).unwrap();
+        w.step(1.0 / 60.0).unwrap();
+        k += 1;
+        assert!(k < 1200, "the resting blob never fell asleep");
+    }
+    w.apply_force(push, sway(k)).unwrap();
+    w.step(1.0 / 60.0).unwrap();
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    for k in k + 1..k + 61 {
+        w.apply_force(push, sway(k)).unwrap();
+        w.step(1.0 / 60.0).unwrap();
+    }
+    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    assert_eq!(
+        w.sleeping_points(),
+        resting.len(),
+        "one blob sleeps throughout"
+    );
+    assert_eq!(during, 0, "{during} allocations in 60 steps");
 }

@@ -226,3 +226,39 @@ fn thread_counts_are_validated() {
     w.set_threads(2).unwrap();
     assert_eq!(w.threads(), 2);
 }
+
+#[test]
+fn bodies_asleep_leave_the_bits_of_any_number_of_threads_alone() {
+    // 36,000 grains dropped from heights that grow along the row onto a ground: the low
+    // ones settle and sleep while the high ones still fall, so the integrator goes
+    // through the awake grains as runs between sleeping ones, on each thread count.
+    let run = |threads| {
+        let mut w = World::new(WorldConfig {
+            damping: Damping::from_rate(2.0).unwrap(),
+            sleep: Some(Sleep::default()),
+            ..Default::default()
+        })
+        .unwrap();
+        w.set_threads(threads).unwrap();
+        let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
+        let ground = Material::new(0.2).unwrap().with_friction(0.8, 0.6).unwrap();
+        l.add_ground(&mut w, 0.0, ground).unwrap();
+        let grains: Vec<Point> = (0..36_000)
+            .map(|k| {
+                let height = 0.02 + 3.0 * ((k % 600) as f32 / 600.0);
+                Point::new(vec2(k as f32 * 0.01, height)).with_radius(0.005)
+            })
+            .collect();
+        w.add_points(&grains).unwrap();
+        let mut partly = 0;
+        for _ in 0..90 {
+            w.step(1.0 / 60.0).unwrap();
+            let asleep = w.sleeping_points();
+            partly += usize::from(asleep > 0 && asleep < grains.len());
+        }
+        (bits(&w), partly)
+    };
+    let (one, partly) = run(1);
+    assert!(partly > 10, "the grains slept apart in {partly} steps only");
+    assert!(run(2) == (one.clone(), partly) && run(3) == (one, partly));
+}

@@ -10,4 +10,5 @@ mod degenerate;
 mod ik;
 mod integration;
 mod parallel;
+mod sleep;
 mod world;

@@ -364,8 +364,9 @@ fn the_same_inputs_give_bit_identical_results() {
 }
 
 /// A stage with velocity work that does nothing: beside it, a world commits each substep
-/// and predicts the next in separate passes.
-struct Idle;
+/// and predicts the next in separate passes. It cannot say which points it ties either
+/// (it keeps [`Stage::couple`]'s default), so a world with it is one island.
+pub(crate) struct Idle;
 
 impl Stage for Idle {
     fn name(&self) -> &str {
@@ -428,15 +429,7 @@ fn committing_and_predicting_together_changes_no_bit() {
 
 /// A blob dropped onto the ground (with friction), damped, with sleeping on.
 fn sleepy_blob() -> (World, std::ops::Range<usize>) {
-    let mut w = World::new(WorldConfig {
-        damping: Damping::from_rate(2.0).unwrap(),
-        sleep: Some(Sleep::default()),
-        ..Default::default()
-    })
-    .unwrap();
-    let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
-    let ground = Material::default().with_friction(0.6, 0.5).unwrap();
-    l.add_ground(&mut w, 0.0, ground).unwrap();
+    let (mut w, l) = crate::sleep::sleepy_world();
     let blob = scene::blob(
         &mut w,
         l.links,

@@ -10,6 +10,7 @@
 //! their displacement plus the margin); the iterations then resolve only those pairs, so a
 //! plane far from most points costs one dot product per point per substep.
 
+use verlet_core::island::{Couplings, SleepMask, Sleeping};
 use verlet_core::{
     CoreError, Phase, PointSlices, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
     math::{is_finite, try_normalize},
@@ -89,6 +90,8 @@ pub struct Planes {
     touches: Vec<Touch>,
     sliding: Sliding,
     log: ContactLog,
+    /// The points that sleep ([`Stage::set_sleeping`]): left out of the contact tests.
+    asleep: SleepMask,
 }
 
 impl Default for Planes {
@@ -100,6 +103,7 @@ impl Default for Planes {
             touches: Vec::new(),
             sliding: Sliding::default(),
             log: ContactLog::default(),
+            asleep: SleepMask::default(),
         }
     }
 }
@@ -200,12 +204,23 @@ impl Stage for Planes {
         Ok(())
     }
 
+    /// Contacts are with fixed or user-driven geometry: a point is tied to no other.
+    fn couple(&self, _: &mut Couplings) -> bool {
+        true
+    }
+
+    /// Sleeping points are not tested against the geometry: a body at rest keeps its
+    /// contacts' last state, and edits of the geometry wake every body.
+    fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
+        self.asleep.set(sleeping);
+    }
+
     fn begin_substep(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
         self.log.begin_substep(ctx.substep);
         self.touches.clear();
         self.sliding.resize(points.len());
         for i in 0..points.len() {
-            if points.inv_mass(i) <= 0.0 {
+            if points.inv_mass(i) <= 0.0 || self.asleep.point(i) {
                 continue;
             }
             let d = points.displacement(i);

@@ -77,6 +77,7 @@ use parry2d::bounding_volume::{Aabb, BoundingVolume};
 use parry2d::partitioning::{Bvh, BvhBuildStrategy, TraversalAction};
 use parry2d::query::Ray;
 use parry2d::shape::{ShapeType, SharedShape};
+use verlet_core::island::{Couplings, SleepMask, Sleeping};
 use verlet_core::math::{Isometry2, Point2, is_finite, perp, try_normalize};
 use verlet_core::{
     CoreError, Phase, PointSlices, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
@@ -460,6 +461,11 @@ pub struct Colliders {
     frames: Vec<Frame>,
     sliding: Sliding,
     log: ContactLog,
+    /// The points that sleep ([`Stage::set_sleeping`]): left out of the contact tests.
+    asleep: SleepMask,
+    /// Sleeping points a kinematic collider reached since the world last asked
+    /// ([`Stage::take_disturbed`]).
+    disturbed: Vec<u32>,
 }
 
 impl Default for Colliders {
@@ -476,6 +482,8 @@ impl Default for Colliders {
             frames: Vec::new(),
             sliding: Sliding::default(),
             log: ContactLog::default(),
+            asleep: SleepMask::default(),
+            disturbed: Vec::new(),
         }
     }
 }
@@ -718,6 +726,33 @@ impl Stage for Colliders {
         Ok(())
     }
 
+    /// Contacts are with fixed or user-driven geometry: a point is tied to no other.
+    fn couple(&self, _: &mut Couplings) -> bool {
+        true
+    }
+
+    /// Sleeping points are not tested against the fixed colliders, and are looked for by
+    /// the moving kinematic ones only to wake them ([`Stage::take_disturbed`]). Edits of
+    /// the colliders wake every body.
+    fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
+        self.asleep.set(sleeping);
+    }
+
+    /// Whether a kinematic collider has a velocity.
+    fn keeps_moving(&self) -> bool {
+        self.colliders.iter().any(|c| match c.motion {
+            Motion::Static => false,
+            Motion::Kinematic { linear, angular } => linear != Vec2::zeros() || angular != 0.0,
+        })
+    }
+
+    /// The sleeping points a moving kinematic collider came within reach of.
+    fn take_disturbed(&mut self, wake: &mut dyn FnMut(usize)) {
+        for i in self.disturbed.drain(..) {
+            wake(i as usize);
+        }
+    }
+
     fn begin_substep(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
         self.log.begin_substep(ctx.substep);
         if self.stale {
@@ -737,10 +772,30 @@ impl Stage for Colliders {
             touches,
             frames,
             sliding,
+            asleep,
+            disturbed,
             ..
         } = self;
         for i in 0..points.len() {
             if points.inv_mass(i) <= 0.0 {
+                continue;
+            }
+            if asleep.point(i) {
+                // A sleeping point is only looked for, once a step, by the kinematic
+                // colliders that move: one that reaches it wakes its body.
+                if ctx.substep == 0 && !moving.parts.is_empty() {
+                    let p = Point2::from(points.position(i));
+                    let reach = points.radius(i).max(skin) + margin;
+                    let aabb = Aabb::new(p, p).loosened(reach);
+                    let mut reached = false;
+                    moving.overlapping(&aabb, |j| {
+                        let part = &parts[j as usize];
+                        reached |= part.pose != part.prev;
+                    });
+                    if reached {
+                        disturbed.push(i as u32);
+                    }
+                }
                 continue;
             }
             let (s, d) = (points.start(i), points.displacement(i));

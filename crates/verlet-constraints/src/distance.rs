@@ -24,6 +24,7 @@
 
 use std::ops::Range;
 
+use verlet_core::island::{Couplings, Sleeping};
 use verlet_core::math::solve_tridiagonal;
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
@@ -165,6 +166,18 @@ pub struct DistanceConstraints {
     /// 1 / h^2 of the last substep, to turn multipliers into forces.
     inv_dt2: f32,
     projection: Projection,
+    /// While some of the points sleep: the links between awake points, which the set
+    /// solves instead of all of them ([`Stage::set_sleeping`]).
+    awake: Option<Box<AwakeLinks>>,
+}
+
+/// The awake part of a set whose other points sleep.
+#[derive(Debug, Clone, Default)]
+struct AwakeLinks {
+    /// The awake links, as a set of their own with the same solver and projection.
+    links: DistanceConstraints,
+    /// Per link of the whole set: its index in `links`, or `u32::MAX` while it sleeps.
+    index: Vec<u32>,
 }
 
 impl DistanceConstraints {
@@ -200,6 +213,7 @@ impl DistanceConstraints {
 
     /// Switches the projection for every constraint of the set.
     pub fn set_projection(&mut self, projection: Projection) {
+        self.fold_awake();
         self.projection = projection;
     }
 
@@ -234,6 +248,13 @@ impl DistanceConstraints {
             self.forest.admit(ia, ib)?;
             self.trees_dirty = true;
         }
+        self.fold_awake();
+        self.push(ia, ib, rest, stiffness, compliance);
+        Ok(self.a.len() - 1)
+    }
+
+    /// Appends a checked link.
+    fn push(&mut self, ia: u32, ib: u32, rest: f32, stiffness: f32, compliance: f32) {
         self.colours_dirty = true;
         self.a.push(ia);
         self.b.push(ib);
@@ -241,7 +262,6 @@ impl DistanceConstraints {
         self.stiffness.push(stiffness);
         self.compliance.push(compliance);
         self.lambda.push(0.0);
-        Ok(self.a.len() - 1)
     }
 
     /// Adds every `(a, b, link)` of `links`, or none of them: on the first invalid one the
@@ -263,6 +283,7 @@ impl DistanceConstraints {
 
     /// Removes every constraint from index `len` on, to undo a partly built body.
     pub fn truncate(&mut self, len: usize) {
+        self.fold_awake();
         for v in [
             &mut self.rest,
             &mut self.stiffness,
@@ -299,12 +320,14 @@ impl DistanceConstraints {
             for (&a, &b) in self.a.iter().zip(&self.b) {
                 forest.admit(a, b)?;
             }
+            self.fold_awake();
             self.forest = forest;
             self.trees_dirty = true;
         } else {
             self.forest = ForestCheck::default();
             self.trees = TreeLayout::default();
         }
+        self.fold_awake();
         if solver != Solver::Coloured {
             self.colours = ColourLayout::default();
         }
@@ -337,24 +360,30 @@ impl DistanceConstraints {
     /// Sets the rest length of constraint `k` (m, finite, >= 0).
     pub fn set_rest_length(&mut self, k: usize, rest: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
-        self.rest[k] = check_rest(rest)?;
-        self.set_coloured(k, Param::Rest, self.rest[k]);
+        let value = check_rest(rest)?;
+        self.fold_awake();
+        self.rest[k] = value;
+        self.set_coloured(k, Param::Rest, value);
         Ok(())
     }
 
     /// Sets the XPBD compliance of constraint `k` (m/N, >= 0).
     pub fn set_compliance(&mut self, k: usize, compliance: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
-        self.compliance[k] = check_compliance(compliance)?;
-        self.set_coloured(k, Param::Compliance, self.compliance[k]);
+        let value = check_compliance(compliance)?;
+        self.fold_awake();
+        self.compliance[k] = value;
+        self.set_coloured(k, Param::Compliance, value);
         Ok(())
     }
 
     /// Sets the PBD stiffness of constraint `k` (in [0, 1]).
     pub fn set_stiffness(&mut self, k: usize, stiffness: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
-        self.stiffness[k] = check_stiffness(stiffness)?;
-        self.set_coloured(k, Param::Stiffness, self.stiffness[k]);
+        let value = check_stiffness(stiffness)?;
+        self.fold_awake();
+        self.stiffness[k] = value;
+        self.set_coloured(k, Param::Stiffness, value);
         Ok(())
     }
 
@@ -367,12 +396,74 @@ impl DistanceConstraints {
         if !self.forces {
             return None;
         }
-        let lambda = match self.coloured_slot(k) {
+        // A sleeping link reports the force it held when it fell asleep.
+        if let Some(awake) = &self.awake
+            && let Some(&j) = awake.index.get(k).filter(|&&j| j != u32::MAX)
+        {
+            return awake.links.force(j as usize);
+        }
+        Some(-self.multiplier(k) * self.inv_dt2)
+    }
+
+    /// The multiplier constraint `k` accumulated over the last substep.
+    fn multiplier(&self, k: usize) -> f32 {
+        match self.coloured_slot(k) {
             Some(s) => self.colours.lambda[s],
             None if self.solver == Solver::Coloured => 0.0, // added since the last substep
             None => self.lambda[k],
+        }
+    }
+
+    /// Sets the multiplier constraint `k` reports its force from.
+    fn set_multiplier(&mut self, k: usize, lambda: f32) {
+        match self.coloured_slot(k) {
+            Some(s) => self.colours.lambda[s] = lambda,
+            None => self.lambda[k] = lambda,
+        }
+    }
+
+    /// Goes back to solving every link: the awake links' multipliers return to the whole
+    /// set, so that each link keeps reporting its force.
+    fn fold_awake(&mut self) {
+        let Some(awake) = self.awake.take() else {
+            return;
         };
-        Some(-lambda * self.inv_dt2)
+        for (k, &j) in awake.index.iter().enumerate() {
+            if j != u32::MAX {
+                self.set_multiplier(k, awake.links.multiplier(j as usize));
+            }
+        }
+        self.inv_dt2 = awake.links.inv_dt2;
+    }
+
+    /// Solves only the links whose points are awake, as a set of their own, until the next
+    /// call or edit.
+    fn split_awake(&mut self, sleeping: &Sleeping<'_>) {
+        let mut links = DistanceConstraints {
+            projection: self.projection,
+            forces: self.forces,
+            solver: self.solver,
+            inv_dt2: self.inv_dt2,
+            ..Default::default()
+        };
+        let mut index = vec![u32::MAX; self.len()];
+        for (k, slot) in index.iter_mut().enumerate() {
+            // Both ends of a link are on one island: one end tells.
+            let (a, b) = (self.a[k], self.b[k]);
+            if sleeping.point(a as usize) {
+                continue;
+            }
+            *slot = links.len() as u32;
+            if links.solver == Solver::Direct {
+                links
+                    .forest
+                    .admit(a, b)
+                    .expect("part of a forest is a forest");
+            }
+            links.push(a, b, self.rest[k], self.stiffness[k], self.compliance[k]);
+        }
+        links.trees_dirty = true;
+        self.awake = Some(Box::new(AwakeLinks { links, index }));
     }
 
     /// Whether the set reports forces ([`force`](Self::force)); off by default.
@@ -385,6 +476,7 @@ impl DistanceConstraints {
     /// multipliers for rigid links (XPBD needs them only for compliant ones): on a cloth
     /// that is a quarter of the memory it streams per projection.
     pub fn set_forces(&mut self, on: bool) {
+        self.fold_awake();
         self.forces = on;
     }
 
@@ -831,8 +923,30 @@ impl Stage for DistanceConstraints {
         verlet_core::check_indices("distance constraints", all, point_count)
     }
 
+    fn couple(&self, couplings: &mut Couplings) -> bool {
+        for (&a, &b) in self.a.iter().zip(&self.b) {
+            couplings.join(a as usize, b as usize);
+        }
+        true
+    }
+
+    /// Links whose points sleep are left out: the awake ones are solved as a set of their
+    /// own, built anew at each change (coloured again, for the coloured solver).
+    fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
+        self.fold_awake();
+        if sleeping.any() {
+            self.split_awake(sleeping);
+        }
+    }
+
     fn begin_substep(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
         self.inv_dt2 = ctx.inv_dt2;
+        if let Some(awake) = &mut self.awake {
+            if !awake.links.is_empty() {
+                awake.links.begin_substep(points, ctx);
+            }
+            return;
+        }
         if self.solver == Solver::Coloured {
             if self.colours_dirty {
                 // Only after an edit: steady stepping allocates nothing.
@@ -872,6 +986,12 @@ impl Stage for DistanceConstraints {
     }
 
     fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
+        if let Some(awake) = &mut self.awake {
+            if !awake.links.is_empty() {
+                awake.links.solve(points, ctx);
+            }
+            return;
+        }
         let h2 = ctx.inv_dt2;
         match (self.solver, self.projection) {
             (Solver::GaussSeidel, Projection::Pbd) => self.sweep::<PBD>(points, h2),
@@ -887,6 +1007,12 @@ impl Stage for DistanceConstraints {
     /// The coloured solver carries all the iterations on one frontier through a set large
     /// enough to be swept by frontier; the other solvers iterate as `solve` does.
     fn solve_iterations(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext, iterations: u32) {
+        if let Some(awake) = &mut self.awake {
+            if !awake.links.is_empty() {
+                awake.links.solve_iterations(points, ctx, iterations);
+            }
+            return;
+        }
         if self.solver != Solver::Coloured {
             for k in 0..iterations {
                 self.solve(points, &ctx.at(ctx.substep, ctx.iteration + k));
@@ -897,8 +1023,11 @@ impl Stage for DistanceConstraints {
         self.colours.sweep(points, p, ctx, forces, iterations);
     }
 
-    /// The largest `|length - rest|` over the set, in m.
+    /// The largest `|length - rest|` over the awake links, in m.
     fn residual(&self, points: &PointsMut<'_>) -> Option<f32> {
+        if let Some(awake) = &self.awake {
+            return awake.links.residual(points);
+        }
         let worst = (0..self.len())
             .map(|k| {
                 let (i, j) = (self.a[k] as usize, self.b[k] as usize);

@@ -22,6 +22,7 @@
 //! `|A| - A_target` with gradient `sign(A) dA/dp_i`. A flat polygon (zero area) opens
 //! counter-clockwise.
 
+use verlet_core::island::{Couplings, Sleeping};
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::Projection;
@@ -127,6 +128,9 @@ pub struct AreaConstraints {
     chords: Vec<(Vec2, Vec2)>,
     /// Scratch for one polygon's points relative to its first, reused every call.
     rel: Vec<Vec2>,
+    /// Per polygon, while some points sleep: whether its points do ([`Stage::set_sleeping`]).
+    /// Empty while every point is awake.
+    asleep: Vec<bool>,
 }
 
 impl AreaConstraints {
@@ -223,6 +227,7 @@ impl AreaConstraints {
 
     /// Removes every polygon from index `len` on, to undo a partly built body.
     pub fn truncate(&mut self, len: usize) {
+        self.asleep.clear();
         if len < self.len() {
             self.indices.truncate(self.start[len] as usize);
             self.start.truncate(len + 1);
@@ -292,6 +297,12 @@ impl AreaConstraints {
             .then(|| shoelace(poly, &s))
     }
 
+    /// Whether polygon `k` sleeps.
+    #[inline]
+    fn is_asleep(&self, k: usize) -> bool {
+        self.asleep.get(k).copied().unwrap_or(false)
+    }
+
     /// The 2D pressure polygon `k` pushed outward with over the last substep, in N/m.
     pub fn pressure(&self, k: usize) -> Option<f32> {
         Some(*self.lambda.get(k)? * self.inv_dt2)
@@ -332,14 +343,45 @@ impl Stage for AreaConstraints {
         )
     }
 
+    fn couple(&self, couplings: &mut Couplings) -> bool {
+        for k in 0..self.len() {
+            let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
+            couplings.join_all(poly.iter().map(|&i| i as usize));
+        }
+        true
+    }
+
+    /// A polygon whose points sleep is skipped, and keeps reporting the pressure it held.
+    fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
+        self.asleep.clear();
+        if sleeping.any() {
+            // A polygon's points are all on one island: its first tells.
+            let first = |k: usize| self.indices[self.start[k] as usize] as usize;
+            let asleep = (0..self.len()).map(|k| sleeping.point(first(k)));
+            self.asleep = asleep.collect();
+        }
+    }
+
     fn begin_substep(&mut self, _: &mut PointsMut<'_>, ctx: &StepContext) {
-        self.lambda.fill(0.0);
+        if self.asleep.is_empty() {
+            self.lambda.fill(0.0);
+        } else {
+            for (l, &asleep) in self.lambda.iter_mut().zip(&self.asleep) {
+                if !asleep {
+                    *l = 0.0;
+                }
+            }
+            self.lambda[self.asleep.len()..].fill(0.0);
+        }
         self.inv_dt2 = ctx.inv_dt2;
     }
 
     fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
         let shake = self.projection == Projection::Shake;
         for k in 0..self.len() {
+            if self.is_asleep(k) {
+                continue;
+            }
             let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
             let m = poly.len();
             // Every point relative to the first (small numbers, exact far from the origin),
@@ -411,6 +453,7 @@ impl Stage for AreaConstraints {
     /// would have to move along its normal to close the gap.
     fn residual(&self, points: &PointsMut<'_>) -> Option<f32> {
         let worst = (0..self.len())
+            .filter(|&k| !self.is_asleep(k))
             .map(|k| {
                 let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
                 let (o, m) = (poly[0] as usize, poly.len());

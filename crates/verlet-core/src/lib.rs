@@ -46,7 +46,9 @@
 //! methods let a world do less: [`Stage::has_velocity_work`] (without it anywhere, a
 //! substep's commit and the next prediction share one pass) and
 //! [`Stage::solve_iterations`] (a world's only stage gets all of a substep's iterations
-//! at once).
+//! at once). Two more let bodies sleep apart: [`Stage::couple`] says which points a stage
+//! ties together, so that a world can tell its bodies ([`island`]) apart, and
+//! [`Stage::set_sleeping`] tells the stage which of them sleep.
 //!
 //! **Damping per second.** [`Damping`] is a rate, so one setting decays the same amount per
 //! second at any frame rate.
@@ -63,6 +65,7 @@ pub mod column;
 pub mod damping;
 pub mod error;
 pub mod integrate;
+pub mod island;
 pub mod math;
 #[cfg(feature = "parallel")]
 pub mod parallel;

@@ -290,6 +290,55 @@ impl<'a> PointSlicesMut<'a> {
     }
 }
 
+impl PointSlicesMut<'_> {
+    /// Points `range` only (clamped to the length): for running the integrator, or a
+    /// stage, over part of a storage.
+    #[inline]
+    pub fn range(self, range: Range<usize>) -> Self {
+        let (_, rest) = self.split_at(range.start);
+        let (part, _) = rest.split_at(range.end.saturating_sub(range.start));
+        part
+    }
+}
+
+/// Slices of a storage are a storage of their own: the integrator and the stages run over
+/// part of the points through them ([`PointSlicesMut::range`]).
+impl PointStorage for PointSlicesMut<'_> {
+    fn len(&self) -> usize {
+        PointSlicesMut::len(self)
+    }
+
+    fn slices(&self) -> PointSlices<'_> {
+        PointSlices {
+            x: self.x,
+            y: self.y,
+            vx: self.vx,
+            vy: self.vy,
+            inv_mass: self.inv_mass,
+            radius: self.radius,
+            fx: self.fx,
+            fy: self.fy,
+            rx: self.rx,
+            ry: self.ry,
+        }
+    }
+
+    fn slices_mut(&mut self) -> PointSlicesMut<'_> {
+        PointSlicesMut {
+            x: self.x,
+            y: self.y,
+            vx: self.vx,
+            vy: self.vy,
+            inv_mass: self.inv_mass,
+            radius: self.radius,
+            fx: self.fx,
+            fy: self.fy,
+            rx: self.rx,
+            ry: self.ry,
+        }
+    }
+}
+
 /// Storage of point masses as structure of arrays.
 ///
 /// One borrow hands out all slices at once, disjoint, so a solver can read inverse masses

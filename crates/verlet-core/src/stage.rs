@@ -12,6 +12,7 @@
 use std::any::Any;
 
 use crate::error::CoreError;
+use crate::island::{Couplings, Sleeping};
 use crate::math::Vec2;
 use crate::points::{PointSlices, PointsMut, VelocitiesMut};
 
@@ -172,6 +173,50 @@ pub trait Stage: Any + Send {
     /// return `false`.
     fn has_velocity_work(&self) -> bool {
         true
+    }
+
+    /// Reports which points the stage ties together, for sleeping body by body (see
+    /// [`crate::island`]): join every pair of points one of its constraints couples, and
+    /// return `true`. A stage that returns `true` promises to honour
+    /// [`set_sleeping`](Stage::set_sleeping): from the next substep on, it moves no point
+    /// the world says sleeps.
+    ///
+    /// The default, `false`, says the stage cannot tell; a world with such a stage treats
+    /// all its points as one island, which sleeps only when every point is still, and then
+    /// does no work at all. A stage that touches points one at a time, such as a contact
+    /// stage against fixed geometry, joins nothing and returns `true`.
+    ///
+    /// Called after the stage was added or edited, and after points were added.
+    fn couple(&self, couplings: &mut Couplings) -> bool {
+        let _ = couplings;
+        false
+    }
+
+    /// The set of sleeping points changed (only called on a stage whose
+    /// [`couple`](Stage::couple) returned `true`). A sleeping point is at rest and must stay
+    /// exactly where it is: the stage neither moves it nor changes its velocity until a
+    /// later call says it is awake, and may skip all the work that concerns only sleeping
+    /// points, which is what sleeping is for. `sleeping` covers every point, or none
+    /// ([`Sleeping::none`]) when every point is awake again.
+    fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
+        let _ = sleeping;
+    }
+
+    /// Whether the stage moves something on a clock of its own, such as a kinematic
+    /// collider sliding along: a world whose bodies all sleep keeps stepping such a stage,
+    /// so that it can reach them and wake them ([`take_disturbed`](Stage::take_disturbed)).
+    /// The default, `false`, lets a world whose bodies all sleep skip its steps whole.
+    fn keeps_moving(&self) -> bool {
+        false
+    }
+
+    /// Hands over the sleeping points the stage found disturbed since the last call:
+    /// points it would have had to move had they been awake, such as those a moving
+    /// collider reached. The world wakes their bodies, and the stage acts on them from the
+    /// next step on. Called after every step in which some points slept (only on a stage
+    /// whose [`couple`](Stage::couple) returned `true`); the default reports none.
+    fn take_disturbed(&mut self, wake: &mut dyn FnMut(usize)) {
+        let _ = wake;
     }
 
     /// The stage's worst violation now, mid-substep, as a length in metres (a distance

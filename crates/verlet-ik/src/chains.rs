@@ -20,6 +20,7 @@
 //! the outer point of each segment) was tried and rejected: it turns a sag at the root
 //! into a swing at the tip, and CCD under gravity wandered by centimetres with it.
 
+use verlet_core::island::{Couplings, SleepMask, Sleeping};
 use verlet_core::{
     CoreError, Phase, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2,
     math::{is_finite, signed_angle, try_normalize},
@@ -171,6 +172,8 @@ pub struct IkChains {
     /// IK iterations each chain took in the last solve call.
     iterations: Vec<u32>,
     scratch: Scratch,
+    /// The points that sleep ([`Stage::set_sleeping`]): a chain whose root does is left alone.
+    asleep: SleepMask,
 }
 
 /// Room for the longest chain, reused by every solve call.
@@ -202,6 +205,7 @@ impl IkChains {
             specs: Vec::new(),
             iterations: Vec::new(),
             scratch: Scratch::default(),
+            asleep: SleepMask::default(),
         }
     }
 
@@ -525,6 +529,24 @@ impl Stage for IkChains {
         )
     }
 
+    /// A chain ties its points together, and to the point its root frame turns with.
+    fn couple(&self, couplings: &mut Couplings) -> bool {
+        for (k, spec) in self.specs.iter().enumerate() {
+            let chain = self.chain_slice(k).iter().map(|&i| i as usize);
+            let frame = match spec.root_frame {
+                RootFrame::Point(p) => Some(p),
+                RootFrame::Fixed(_) => None,
+            };
+            couplings.join_all(chain.chain(frame));
+        }
+        true
+    }
+
+    /// A chain whose points sleep is not solved; a new target is an edit, which wakes it.
+    fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
+        self.asleep.set(sleeping);
+    }
+
     fn solve(&mut self, points: &mut PointsMut<'_>, _: &StepContext) {
         let IkChains {
             indices,
@@ -534,13 +556,14 @@ impl Stage for IkChains {
             specs,
             iterations,
             scratch,
+            asleep,
         } = self;
         for (k, spec) in specs.iter().enumerate() {
             iterations[k] = 0;
-            if spec.blend == 0.0 {
+            let chain = &indices[start[k] as usize..start[k + 1] as usize];
+            if spec.blend == 0.0 || asleep.point(chain[0] as usize) {
                 continue;
             }
-            let chain = &indices[start[k] as usize..start[k + 1] as usize];
             let n = chain.len();
             let root = chain[0] as usize;
             let before = &mut scratch.before[..n];

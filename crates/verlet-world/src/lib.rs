@@ -34,6 +34,7 @@
 
 pub mod error;
 pub mod scene;
+mod sleep;
 pub mod stats;
 pub mod world;
 

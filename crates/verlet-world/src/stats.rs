@@ -45,10 +45,13 @@ pub struct StepStats {
     pub total: Duration,
     /// Points whose displacement was not finite and that were therefore held in place.
     pub repaired_points: usize,
-    /// Whether the world is asleep after the step (see
+    /// Whether the whole world is asleep after the step, every body of it (see
     /// [`WorldConfig::sleep`](crate::WorldConfig::sleep)); a step that began asleep did no
     /// work.
     pub asleep: bool,
+    /// How many points sleep after the step: those of the bodies that fell asleep, which
+    /// the step left out (see [`Sleep`](crate::Sleep)).
+    pub sleeping_points: usize,
     /// One entry per stage, in the order the world runs them.
     pub stages: Vec<StageStats>,
 }

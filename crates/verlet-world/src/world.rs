@@ -7,11 +7,12 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use verlet_core::{
-    Damping, Mass, Point, PointStorage, Points, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
-    integrate, math::is_finite,
+    Damping, Mass, Point, PointSlicesMut, PointStorage, Points, PointsMut, Stage, StepContext,
+    Vec2, VelocitiesMut, integrate, math::is_finite,
 };
 
 use crate::error::WorldError;
+use crate::sleep::{Islands, Run};
 use crate::stats::{StageStats, StepStats};
 
 /// The largest substep count a world accepts.
@@ -51,20 +52,28 @@ pub struct WorldConfig {
     /// a residual ([`Stage::residual`]) is within this many metres. `None` (the default)
     /// always runs every iteration.
     pub tolerance: Option<f32>,
-    /// Sleeping: when set, the world falls asleep once every point has stayed slower than
-    /// [`Sleep::speed`] for [`Sleep::time`], and a sleeping world's step does no work at
-    /// all until something wakes it (see [`World::is_asleep`]). `None` (the default) never
-    /// sleeps.
+    /// Sleeping: when set, each body falls asleep once all its points have stayed slower
+    /// than [`Sleep::speed`] for [`Sleep::time`], and costs nothing until something wakes
+    /// it (see [`World::is_point_asleep`]); a world all of whose bodies sleep does no work
+    /// at all. `None` (the default) never sleeps.
     pub sleep: Option<Sleep>,
 }
 
-/// When a world may fall asleep: every point, pinned ones included, slower than `speed`
-/// for `time` on end.
+/// When a body may fall asleep: every point of it, pinned ones included, slower than
+/// `speed` for `time` on end.
 ///
-/// The whole world is one island: one moving point keeps every body awake. A world that
-/// holds independent bodies that should sleep apart can be split into several worlds. A
-/// stage that starts moving points on a clock of its own (an animation, a motor) is not
-/// called while the world sleeps: whoever starts it calls [`World::wake`].
+/// A body here is an *island* ([`verlet_core::island`]): the points the stages tie
+/// together. A point in a distance, area or IK constraint is on one island with the other
+/// points of that constraint; a contact against fixed geometry ties nothing. Each island
+/// sleeps and wakes on its own: a moving point keeps its own island awake and no other. A
+/// stage that cannot say which points it ties ([`Stage::couple`] returns `false`, as a
+/// user's stage does unless it says otherwise) makes the whole world one island, which
+/// sleeps only when everything is still.
+///
+/// A call that moves, pushes or changes a point wakes its island; adding or editing a stage,
+/// or new settings, wake every island (an edited collider may now overlap a sleeping body).
+/// A stage that starts moving points on a clock of its own (an animation, a motor) is not
+/// told while their island sleeps: whoever starts it calls [`World::wake`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sleep {
     /// The speed (m/s, finite and >= 0) below which a point counts as still.
@@ -162,6 +171,9 @@ impl<T> std::fmt::Debug for StageHandle<T> {
 struct Entry {
     stage: Box<dyn Stage>,
     quarantined: bool,
+    /// Whether the stage said which points it ties together ([`Stage::couple`]), and so
+    /// hears which of them sleep.
+    couples: bool,
 }
 
 static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
@@ -205,8 +217,8 @@ static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
 ///
 /// Then it clears the accumulated forces and, when profiling is on, records each stage's
 /// time and worst error in [`World::stats`]. A stage without work is never called. With
-/// sleeping on ([`WorldConfig::sleep`]) a world whose points have all been still for long
-/// enough falls asleep, and its steps do nothing until a change wakes it.
+/// sleeping on ([`WorldConfig::sleep`]) each body whose points have all been still for long
+/// enough falls asleep, and is left out of the steps until a change wakes it.
 pub struct World {
     points: Points,
     stages: Vec<Entry>,
@@ -217,12 +229,11 @@ pub struct World {
     config: WorldConfig,
     /// The previous substep length (s); 0 before the first step.
     last_h: f32,
-    /// How long (s) every point has been still, while sleeping is on.
-    still_for: f32,
+    /// The islands and which of them sleep, while sleeping is on.
+    islands: Islands,
     /// Whether a force was applied since the last step: without one every accumulated
     /// force is zero, and the step neither reads nor clears them.
     forced: bool,
-    asleep: bool,
     time: f64,
     profiling: bool,
     stats: StepStats,
@@ -262,9 +273,8 @@ impl World {
             active: Vec::new(),
             config,
             last_h: 0.0,
-            still_for: 0.0,
+            islands: Islands::default(),
             forced: false,
-            asleep: false,
             time: 0.0,
             profiling: true,
             stats: StepStats::default(),
@@ -323,19 +333,50 @@ impl World {
         self.wake();
     }
 
-    /// Whether the world is asleep (see [`WorldConfig::sleep`]). A sleeping world's step
-    /// only advances the clock. Every call that changes the world wakes it — a point
-    /// added, moved, pushed or given a mass, a stage added or edited, new settings — as
-    /// does [`World::wake`]. A call that is rejected changes nothing, and so does not wake
-    /// it either.
+    /// Whether the whole world is asleep: every body sleeps (see [`WorldConfig::sleep`]).
+    /// A sleeping world's step only advances the clock. A call that moves, pushes or
+    /// changes a point wakes that point's body; adding or editing a stage, new settings and
+    /// [`World::wake`] wake them all. Added points start awake, on bodies of their own
+    /// until a stage ties them to others. A call that is rejected changes nothing, and so
+    /// wakes nothing either.
     pub fn is_asleep(&self) -> bool {
-        self.asleep
+        !self.islands.is_stale() && self.islands.all_asleep()
     }
 
-    /// Wakes the world, and starts its stillness count again.
+    /// Whether point `i` sleeps: its body has been still for the sleep time
+    /// ([`WorldConfig::sleep`]). `None` if there is no point `i`.
+    pub fn is_point_asleep(&self, i: usize) -> Option<bool> {
+        (i < self.points.len()).then(|| self.islands.is_point_asleep(i))
+    }
+
+    /// How many points sleep.
+    pub fn sleeping_points(&self) -> usize {
+        self.islands.sleeping_points()
+    }
+
+    /// How many bodies (islands of points tied together by the stages) the world held at
+    /// its last step with sleeping on; 0 before such a step. See [`Sleep`].
+    pub fn islands(&self) -> usize {
+        self.islands.count()
+    }
+
+    /// Wakes every body, and starts their stillness counts again.
     pub fn wake(&mut self) {
-        self.asleep = false;
-        self.still_for = 0.0;
+        self.islands.wake_all();
+    }
+
+    /// Wakes the body of point `i`, and starts its stillness count again; the others sleep
+    /// on.
+    pub fn wake_point(&mut self, i: usize) -> Result<(), WorldError> {
+        if i >= self.points.len() {
+            return Err(WorldError::Point(verlet_core::CoreError::PointOutOfRange {
+                what: "wake_point".to_string(),
+                index: i,
+                len: self.points.len(),
+            }));
+        }
+        self.islands.wake_point(i);
+        Ok(())
     }
 
     /// Simulated time so far, in s.
@@ -396,42 +437,42 @@ impl World {
     /// Adds a point; see [`Points::add`].
     pub fn add_point(&mut self, point: Point) -> Result<usize, WorldError> {
         let r = self.points.add(point)?;
-        self.wake();
+        self.islands.invalidate();
         Ok(r)
     }
 
     /// Adds all of `points` or none; see [`Points::add_all`].
     pub fn add_points(&mut self, points: &[Point]) -> Result<Range<usize>, WorldError> {
         let r = self.points.add_all(points)?;
-        self.wake();
+        self.islands.invalidate();
         Ok(r)
     }
 
     /// Moves point `i` to `position` (m), keeping its velocity.
     pub fn set_position(&mut self, i: usize, position: Vec2) -> Result<(), WorldError> {
         self.points.set_position(i, position)?;
-        self.wake();
+        self.islands.wake_point(i);
         Ok(())
     }
 
     /// Sets the velocity of point `i` (m/s).
     pub fn set_velocity(&mut self, i: usize, velocity: Vec2) -> Result<(), WorldError> {
         self.points.set_velocity(i, velocity)?;
-        self.wake();
+        self.islands.wake_point(i);
         Ok(())
     }
 
     /// Sets the mass of point `i`, or pins it.
     pub fn set_mass(&mut self, i: usize, mass: Mass) -> Result<(), WorldError> {
         self.points.set_mass(i, mass)?;
-        self.wake();
+        self.islands.wake_point(i);
         Ok(())
     }
 
     /// Sets the radius of point `i` (m).
     pub fn set_radius(&mut self, i: usize, radius: f32) -> Result<(), WorldError> {
         self.points.set_radius(i, radius)?;
-        self.wake();
+        self.islands.wake_point(i);
         Ok(())
     }
 
@@ -439,14 +480,14 @@ impl World {
     pub fn apply_force(&mut self, i: usize, force: Vec2) -> Result<(), WorldError> {
         self.points.apply_force(i, force)?;
         self.forced = true;
-        self.wake();
+        self.islands.wake_point(i);
         Ok(())
     }
 
     /// Changes the velocity of point `i` at once by `impulse` (N s) over its mass.
     pub fn apply_impulse(&mut self, i: usize, impulse: Vec2) -> Result<(), WorldError> {
         self.points.apply_impulse(i, impulse)?;
-        self.wake();
+        self.islands.wake_point(i);
         Ok(())
     }
 
@@ -455,7 +496,7 @@ impl World {
     #[cfg_attr(not(feature = "constraints"), allow(dead_code))]
     pub(crate) fn truncate_points(&mut self, len: usize) {
         self.points.truncate(len);
-        self.wake();
+        self.islands.invalidate();
     }
 
     // ----- stages -------------------------------------------------------------------
@@ -473,8 +514,10 @@ impl World {
         self.stages.push(Entry {
             stage: Box::new(stage),
             quarantined: false,
+            couples: false,
         });
         self.rebuild_order();
+        self.islands.invalidate();
         self.wake();
         Ok(StageHandle {
             index,
@@ -559,6 +602,10 @@ impl World {
             .position(|&k| k as usize == i)
             .expect("every stage is ordered");
         self.stats.stages[pos].quarantined = entry.quarantined;
+        // The edit may have tied points together, or cut them apart, even if it failed
+        // part way: the islands are built again before the next step. Those it left as
+        // they were keep their sleep, and the stage hears again which points sleep.
+        self.islands.invalidate();
         if let Err(source) = check {
             return Err(WorldError::InvalidStage {
                 stage: entry.stage.name().to_string(),
@@ -582,9 +629,25 @@ impl World {
         if !(dt.is_finite() && dt > 0.0 && h >= MIN_SUBSTEP) {
             return Err(WorldError::InvalidTimeStep(dt));
         }
-        if self.asleep {
+        if self.config.sleep.is_some() && self.islands.is_stale() {
+            self.build_islands();
+        }
+        // With every body asleep, the step has nothing to do, unless a stage moves on a
+        // clock of its own and may reach one.
+        if self.islands.all_asleep()
+            && !self
+                .stages
+                .iter()
+                .any(|e| !e.quarantined && e.stage.has_work() && e.stage.keeps_moving())
+        {
             self.sleeping_step(dt);
             return Ok(());
+        }
+        if self.islands.settle() {
+            let sleeping = self.islands.sleeping();
+            for e in self.stages.iter_mut().filter(|e| e.couples) {
+                e.stage.set_sleeping(&sleeping);
+            }
         }
         #[cfg(feature = "parallel")]
         if self.points.len() >= PARALLEL_MIN_POINTS
@@ -604,6 +667,22 @@ impl World {
         }
         self.run_step(dt, h, 1);
         Ok(())
+    }
+
+    /// Builds the islands from what the stages couple (see [`Sleep`]).
+    fn build_islands(&mut self) {
+        let stages = &mut self.stages;
+        self.islands.build(self.points.len(), |couplings| {
+            let mut known = true;
+            for e in stages.iter_mut() {
+                // A stage that does not run moves nothing, and ties nothing.
+                e.couples = !e.quarantined && e.stage.has_work() && e.stage.couple(couplings);
+                known &= e.couples || e.quarantined || !e.stage.has_work();
+            }
+            if !known {
+                couplings.join_everything();
+            }
+        });
     }
 
     fn run_step(&mut self, dt: f32, h: f32, threads: u32) {
@@ -634,6 +713,7 @@ impl World {
             integrate: Duration::ZERO,
         };
         let (mut repaired, mut iterations_run) = (0, 0);
+        let all = [(0, self.points.len() as u32)];
         // Without velocity work between a commit and the next prediction, the two go
         // through the points together.
         let fuse = !self.active.iter().any(|&pos| {
@@ -655,7 +735,12 @@ impl World {
 
             if substep == 0 || !fuse {
                 let last_h = self.last_h;
-                clock.integrate(|| predict(&mut self.points, h, last_h, gravity, damping, threads));
+                let (points, awake) = (&mut self.points, awake_runs(&self.islands, &all));
+                clock.integrate(|| {
+                    for s in runs(points, awake) {
+                        predict(s, h, last_h, gravity, damping, threads);
+                    }
+                });
             }
             {
                 let mut view = PointsMut::from_slices(self.points.slices_mut());
@@ -708,13 +793,23 @@ impl World {
                     damping,
                     forces: self.forced,
                 };
-                repaired += clock.integrate(|| commit_predict(&mut self.points, h, next, threads));
+                let (points, awake) = (&mut self.points, awake_runs(&self.islands, &all));
+                repaired += clock.integrate(|| {
+                    runs(points, awake)
+                        .map(|s| commit_predict(s, h, next, threads))
+                        .sum::<usize>()
+                });
                 continue;
             }
             // Every FLUSH_EVERY steps the last commit also flushes values too small to
             // matter.
             let flush = last && self.stats.steps.is_multiple_of(FLUSH_EVERY);
-            repaired += clock.integrate(|| commit(&mut self.points, h, threads, flush));
+            let (points, awake) = (&mut self.points, awake_runs(&self.islands, &all));
+            repaired += clock.integrate(|| {
+                runs(points, awake)
+                    .map(|s| commit(s, h, threads, flush))
+                    .sum::<usize>()
+            });
             {
                 let mut view = VelocitiesMut::from_slices(self.points.slices_mut());
                 for &pos in &self.active {
@@ -731,7 +826,15 @@ impl World {
         }
         self.time += dt as f64;
         if let Some(sleep) = sleep {
-            self.count_stillness(sleep, dt);
+            if self.islands.sleeping_points() > 0 {
+                // Bodies a stage found disturbed wake, to be stepped from the next step on.
+                let islands = &mut self.islands;
+                for e in self.stages.iter_mut().filter(|e| e.couples) {
+                    e.stage.take_disturbed(&mut |i| islands.wake_point(i));
+                }
+            }
+            self.islands
+                .count_stillness(self.points.slices_mut(), sleep, dt);
         }
 
         if self.profiling {
@@ -748,31 +851,9 @@ impl World {
         self.stats.iterations_run = iterations_run;
         self.stats.integrate = clock.integrate;
         self.stats.repaired_points = repaired;
-        self.stats.asleep = self.asleep;
+        self.stats.asleep = self.islands.all_asleep();
+        self.stats.sleeping_points = self.islands.sleeping_points();
         self.stats.total = started.map_or(Duration::ZERO, |t| t.elapsed());
-    }
-
-    /// After a step with sleeping on: counts how long every point has been still, and
-    /// puts the world to sleep, at rest, once that reaches the sleep time.
-    fn count_stillness(&mut self, sleep: Sleep, dt: f32) {
-        let s = self.points.slices_mut();
-        let limit = sleep.speed * sleep.speed;
-        // A count rather than a search, so that the loop vectorises.
-        let moving: usize =
-            s.vx.iter()
-                .zip(s.vy.iter())
-                .map(|(&x, &y)| usize::from(x * x + y * y > limit))
-                .sum();
-        if moving > 0 {
-            self.still_for = 0.0;
-            return;
-        }
-        self.still_for += dt;
-        if self.still_for >= sleep.time {
-            s.vx.fill(0.0);
-            s.vy.fill(0.0);
-            self.asleep = true;
-        }
     }
 
     /// The step of a sleeping world: the clock advances, nothing else.
@@ -793,6 +874,7 @@ impl World {
         st.total = Duration::ZERO;
         st.repaired_points = 0;
         st.asleep = true;
+        st.sleeping_points = self.points.len();
     }
 }
 
@@ -814,33 +896,67 @@ fn stay_at_hand(done: &std::sync::atomic::AtomicBool, helpers: u32) {
     });
 }
 
+/// The runs of awake points: `all` of them while no body sleeps.
+#[inline]
+fn awake_runs<'a>(islands: &'a Islands, all: &'a [Run; 1]) -> &'a [Run] {
+    if islands.sleeping_points() == 0 {
+        all
+    } else {
+        islands.awake()
+    }
+}
+
+/// The slices of each of the `awake` runs of points, in order.
+fn runs<'p>(points: &'p mut Points, awake: &[Run]) -> impl Iterator<Item = PointSlicesMut<'p>> {
+    // The runs are in order and disjoint: each is split off the rest in turn.
+    let mut rest = Some(points.slices_mut());
+    let mut at = 0usize;
+    awake.iter().map(move |&(a, b)| {
+        let (_, tail) = rest
+            .take()
+            .expect("one run at a time")
+            .split_at(a as usize - at);
+        let (run, tail) = tail.split_at((b - a) as usize);
+        rest = Some(tail);
+        at = b as usize;
+        run
+    })
+}
+
 /// Integration's first half, across threads when the world has them.
 #[inline]
-fn predict(points: &mut Points, h: f32, h_prev: f32, g: Vec2, damping: Damping, threads: u32) {
+fn predict(
+    mut points: PointSlicesMut<'_>,
+    h: f32,
+    h_prev: f32,
+    g: Vec2,
+    damping: Damping,
+    threads: u32,
+) {
     #[cfg(feature = "parallel")]
     if threads > 1 {
-        return integrate::predict_parallel(points, h, h_prev, g, damping, threads);
+        return integrate::predict_parallel(&mut points, h, h_prev, g, damping, threads);
     }
     let _ = threads;
-    integrate::predict(points, h, h_prev, g, damping)
+    integrate::predict(&mut points, h, h_prev, g, damping)
 }
 
 /// Integration's second half, across threads when the world has them.
 #[inline]
-fn commit(points: &mut Points, h: f32, threads: u32, flush: bool) -> usize {
+fn commit(mut points: PointSlicesMut<'_>, h: f32, threads: u32, flush: bool) -> usize {
     #[cfg(feature = "parallel")]
     if threads > 1 {
         return if flush {
-            integrate::commit_flush_parallel(points, h, threads)
+            integrate::commit_flush_parallel(&mut points, h, threads)
         } else {
-            integrate::commit_parallel(points, h, threads)
+            integrate::commit_parallel(&mut points, h, threads)
         };
     }
     let _ = threads;
     if flush {
-        integrate::commit_flush(points, h)
+        integrate::commit_flush(&mut points, h)
     } else {
-        integrate::commit(points, h)
+        integrate::commit(&mut points, h)
     }
 }
 
@@ -848,17 +964,17 @@ fn commit(points: &mut Points, h: f32, threads: u32, flush: bool) -> usize {
 /// threads when the world has them.
 #[inline]
 fn commit_predict(
-    points: &mut Points,
+    mut points: PointSlicesMut<'_>,
     h: f32,
     next: integrate::NextSubstep,
     threads: u32,
 ) -> usize {
     #[cfg(feature = "parallel")]
     if threads > 1 {
-        return integrate::commit_predict_parallel(points, h, next, threads);
+        return integrate::commit_predict_parallel(&mut points, h, next, threads);
     }
     let _ = threads;
-    integrate::commit_predict(points, h, next)
+    integrate::commit_predict(&mut points, h, next)
 }
 
 /// Times closures into the stats when profiling is on; runs them bare when it is off.

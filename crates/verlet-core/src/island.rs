@@ -1,0 +1,239 @@
+//! Islands: which points move together, so that a body at rest can sleep while another
+//! one moves.
+//!
+//! Each stage reports the points it ties together into [`Couplings`]
+//! ([`Stage::couple`](crate::Stage::couple)): a distance constraint joins its two ends, an
+//! area constraint its polygon, an IK chain its joints. The points that end up joined form
+//! an *island*, and a world lets each island fall asleep on its own once all its points
+//! have been still for long enough. It then tells every stage which points sleep
+//! ([`Stage::set_sleeping`](crate::Stage::set_sleeping)), and the stages leave them alone
+//! until they wake.
+//!
+//! Pinned points join islands like any other point: two ropes hung from one pin are one
+//! island, so that moving the pin wakes both. That is conservative, never wrong: at worst a
+//! body stays awake a little longer than it had to.
+//!
+//! ```
+//! use verlet_core::island::Couplings;
+//!
+//! let mut c = Couplings::new(5);
+//! c.join(0, 1);
+//! c.join_all([2, 3, 4]);
+//! assert!(c.joined(0, 1) && c.joined(2, 4) && !c.joined(1, 2));
+//! ```
+
+/// Which points the stages tie together: a union-find over point indices, joined by
+/// [`join`](Self::join). Indices at or beyond the point count are ignored (a world only
+/// asks stages that passed [`validate`](crate::Stage::validate)).
+#[derive(Debug, Clone, Default)]
+pub struct Couplings {
+    /// The parent of each point in its tree; a root is its own parent.
+    parent: Vec<u32>,
+    /// For a root: how many points its tree holds.
+    size: Vec<u32>,
+}
+
+impl Couplings {
+    /// `points` points, none joined yet.
+    pub fn new(points: usize) -> Self {
+        let mut c = Couplings::default();
+        c.reset(points);
+        c
+    }
+
+    /// Starts again with `points` points, none joined, keeping the storage.
+    pub fn reset(&mut self, points: usize) {
+        self.parent.clear();
+        self.parent.extend(0..points as u32);
+        self.size.clear();
+        self.size.resize(points, 1);
+    }
+
+    /// The number of points.
+    pub fn len(&self) -> usize {
+        self.parent.len()
+    }
+
+    /// Whether there are no points.
+    pub fn is_empty(&self) -> bool {
+        self.parent.is_empty()
+    }
+
+    /// Puts points `a` and `b` on one island.
+    pub fn join(&mut self, a: usize, b: usize) {
+        if a >= self.len() || b >= self.len() {
+            return;
+        }
+        let (ra, rb) = (self.root(a), self.root(b));
+        if ra == rb {
+            return;
+        }
+        // The smaller tree goes under the larger, so that no path grows longer than
+        // log2(points).
+        let (big, small) = if self.size[ra] >= self.size[rb] {
+            (ra, rb)
+        } else {
+            (rb, ra)
+        };
+        self.parent[small] = big as u32;
+        self.size[big] += self.size[small];
+    }
+
+    /// Puts all of `points` on one island.
+    pub fn join_all(&mut self, points: impl IntoIterator<Item = usize>) {
+        let mut points = points.into_iter();
+        if let Some(first) = points.next() {
+            for p in points {
+                self.join(first, p);
+            }
+        }
+    }
+
+    /// Puts every point on one island.
+    pub fn join_everything(&mut self) {
+        self.join_all(0..self.len());
+    }
+
+    /// Whether points `a` and `b` are on one island (false for an index out of range).
+    pub fn joined(&mut self, a: usize, b: usize) -> bool {
+        a < self.len() && b < self.len() && self.root(a) == self.root(b)
+    }
+
+    /// The representative point of `i`'s island, the same for every point of it until the
+    /// next [`join`](Self::join). Panics if `i` is out of range.
+    pub fn root(&mut self, i: usize) -> usize {
+        let mut i = i;
+        while self.parent[i] as usize != i {
+            // Path halving: every other point on the way up now skips its parent.
+            let up = self.parent[self.parent[i] as usize];
+            self.parent[i] = up;
+            i = up as usize;
+        }
+        i
+    }
+}
+
+/// Which points sleep, as a world hands it to its stages
+/// ([`Stage::set_sleeping`](crate::Stage::set_sleeping)).
+#[derive(Debug, Clone, Copy)]
+pub struct Sleeping<'a> {
+    asleep: &'a [bool],
+    any: bool,
+}
+
+impl<'a> Sleeping<'a> {
+    /// Point `i` sleeps when `asleep[i]` is true.
+    pub fn new(asleep: &'a [bool]) -> Self {
+        Sleeping {
+            asleep,
+            any: asleep.iter().any(|&s| s),
+        }
+    }
+
+    /// No point sleeps.
+    pub fn none() -> Self {
+        Sleeping {
+            asleep: &[],
+            any: false,
+        }
+    }
+
+    /// Whether point `i` sleeps (false for an index out of range).
+    #[inline]
+    pub fn point(&self, i: usize) -> bool {
+        self.asleep.get(i).copied().unwrap_or(false)
+    }
+
+    /// Whether any point sleeps.
+    pub fn any(&self) -> bool {
+        self.any
+    }
+
+    /// One flag per point: true where it sleeps. Empty when none does.
+    pub fn flags(&self) -> &'a [bool] {
+        if self.any { self.asleep } else { &[] }
+    }
+}
+
+/// A stage's own copy of which points sleep, for stages that look points up one by one
+/// (a contact stage skipping sleeping points).
+#[derive(Debug, Clone, Default)]
+pub struct SleepMask {
+    asleep: Vec<bool>,
+}
+
+impl SleepMask {
+    /// Takes `sleeping` over, reusing the storage.
+    pub fn set(&mut self, sleeping: &Sleeping<'_>) {
+        self.asleep.clear();
+        self.asleep.extend_from_slice(sleeping.flags());
+    }
+
+    /// Whether point `i` sleeps (false for a point the mask does not cover).
+    #[inline]
+    pub fn point(&self, i: usize) -> bool {
+        self.asleep.get(i).copied().unwrap_or(false)
+    }
+
+    /// Whether any point sleeps.
+    pub fn any(&self) -> bool {
+        !self.asleep.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joins_are_transitive_and_stay_apart_otherwise() {
+        let mut c = Couplings::new(8);
+        c.join(0, 1);
+        c.join(2, 3);
+        c.join(1, 3);
+        c.join(5, 6);
+        c.join(9, 0); // out of range: ignored
+        assert!(c.joined(0, 2) && c.joined(3, 0));
+        assert!(c.joined(5, 6) && !c.joined(4, 5) && !c.joined(0, 7));
+        assert!(!c.joined(0, 9));
+        let r = c.root(0);
+        assert!((0..4).all(|i| c.root(i) == r));
+        c.join_everything();
+        assert!((0..8).all(|i| c.joined(i, 7)));
+    }
+
+    #[test]
+    fn a_long_chain_keeps_short_paths() {
+        let n = 1 << 16;
+        let mut c = Couplings::new(n);
+        for i in 1..n {
+            c.join(i - 1, i);
+        }
+        // Union by size keeps every tree at most log2(n) deep, before any halving.
+        let depth = |c: &Couplings, mut i: usize| {
+            let mut d = 0;
+            while c.parent[i] as usize != i {
+                i = c.parent[i] as usize;
+                d += 1;
+            }
+            d
+        };
+        assert!((0..n).all(|i| depth(&c, i) <= 16));
+    }
+
+    #[test]
+    fn the_mask_reports_what_it_was_given() {
+        let flags = [false, true, false];
+        let s = Sleeping::new(&flags);
+        assert!(s.any() && s.point(1) && !s.point(0) && !s.point(7));
+        assert_eq!(s.flags().len(), 3);
+        let awake = [false; 3];
+        assert!(!Sleeping::new(&awake).any() && Sleeping::new(&awake).flags().is_empty());
+        assert!(!Sleeping::none().point(0));
+        let mut mask = SleepMask::default();
+        mask.set(&s);
+        assert!(mask.any() && mask.point(1) && !mask.point(2) && !mask.point(9));
+        mask.set(&Sleeping::none());
+        assert!(!mask.any() && !mask.point(1));
+    }
+}

@@ -1,0 +1,295 @@
+//! The world's islands, and which of them sleep (see [`verlet_core::island`]).
+
+use verlet_core::PointSlicesMut;
+use verlet_core::island::{Couplings, Sleeping};
+
+use crate::world::Sleep;
+
+/// A run of consecutive point indices, `start..end`.
+pub(crate) type Run = (u32, u32);
+
+/// The points split into islands, each with its stillness clock.
+///
+/// Builders lay each body's points out together, so an island is stored as the few runs
+/// of consecutive indices it covers: the stillness check and the integrator go through
+/// plain slices.
+#[derive(Debug, Default)]
+pub(crate) struct Islands {
+    /// The island of each point.
+    of: Vec<u32>,
+    /// Island `k` covers `runs[run_start[k]..run_start[k + 1]]`.
+    run_start: Vec<u32>,
+    runs: Vec<Run>,
+    /// Points per island.
+    size: Vec<u32>,
+    /// How long (s) each island has been still.
+    still_for: Vec<f32>,
+    asleep: Vec<bool>,
+    /// Per point: whether its island sleeps, for the stages; brought up to date by
+    /// [`Islands::settle`].
+    point_asleep: Vec<bool>,
+    /// How many islands, and points, sleep.
+    sleeping: usize,
+    sleeping_points: usize,
+    /// The awake points as maximal runs, in index order: what the integrator goes through.
+    /// Brought up to date by [`Islands::settle`].
+    awake: Vec<Run>,
+    /// An island fell asleep or woke since the last [`Islands::settle`].
+    pending: bool,
+    /// The stages' couplings changed, or points were added: build again before stepping.
+    stale: bool,
+    /// Scratch for building.
+    couplings: Couplings,
+    label: Vec<u32>,
+}
+
+impl Islands {
+    /// Marks the islands for building again before the next step.
+    pub fn invalidate(&mut self) {
+        self.stale = true;
+    }
+
+    /// Whether they must be built again.
+    pub fn is_stale(&self) -> bool {
+        self.stale
+    }
+
+    /// Brings the per-point flags and the awake runs up to date with the islands; returns
+    /// whether they changed, and so whether the stages have to hear of it.
+    pub fn settle(&mut self) -> bool {
+        if !self.pending {
+            return false;
+        }
+        self.pending = false;
+        let n = self.of.len();
+        self.point_asleep.clear();
+        self.point_asleep.resize(n, false);
+        for k in 0..self.size.len() {
+            if self.asleep[k] {
+                let runs = &self.runs[self.run_start[k] as usize..self.run_start[k + 1] as usize];
+                for &(a, b) in runs {
+                    self.point_asleep[a as usize..b as usize].fill(true);
+                }
+            }
+        }
+        self.awake.clear();
+        let mut i = 0;
+        while i < n {
+            let start = i;
+            while i < n && !self.point_asleep[i] {
+                i += 1;
+            }
+            if i > start {
+                self.awake.push((start as u32, i as u32));
+            }
+            while i < n && self.point_asleep[i] {
+                i += 1;
+            }
+        }
+        true
+    }
+
+    /// The number of islands.
+    pub fn count(&self) -> usize {
+        self.size.len()
+    }
+
+    /// Whether every island sleeps (and there is at least one).
+    pub fn all_asleep(&self) -> bool {
+        !self.size.is_empty() && self.sleeping == self.size.len()
+    }
+
+    /// How many points sleep.
+    pub fn sleeping_points(&self) -> usize {
+        self.sleeping_points
+    }
+
+    /// Whether point `i` sleeps; a point the islands were not yet built with is awake.
+    pub fn is_point_asleep(&self, i: usize) -> bool {
+        self.of.get(i).is_some_and(|&k| self.asleep[k as usize])
+    }
+
+    /// Which points sleep, for the stages (as of the last [`Islands::settle`]).
+    pub fn sleeping(&self) -> Sleeping<'_> {
+        if self.sleeping == 0 {
+            Sleeping::none()
+        } else {
+            Sleeping::new(&self.point_asleep)
+        }
+    }
+
+    /// The awake points, as runs.
+    pub fn awake(&self) -> &[Run] {
+        &self.awake
+    }
+
+    /// Builds the islands of `points` points from the couplings `couple` reports.
+    ///
+    /// An island with exactly the points of an island before keeps its clock and its
+    /// sleep; every other island starts awake. The scratch and the tables are reused, so
+    /// building again after a small edit allocates only when the scene grew.
+    pub fn build(&mut self, points: usize, couple: impl FnOnce(&mut Couplings)) {
+        self.stale = false;
+        self.couplings.reset(points);
+        couple(&mut self.couplings);
+
+        // Number the islands in the order of their first points, so the same scene always
+        // gets the same numbers.
+        let old_of = std::mem::take(&mut self.of);
+        self.label.clear();
+        self.label.resize(points, u32::MAX);
+        let mut of = Vec::with_capacity(points);
+        let mut islands = 0u32;
+        for i in 0..points {
+            let r = self.couplings.root(i);
+            if self.label[r] == u32::MAX {
+                self.label[r] = islands;
+                islands += 1;
+            }
+            of.push(self.label[r]);
+        }
+        let islands = islands as usize;
+
+        // An island inherits the state of the old island of its first point when every one
+        // of its points was on that island, and the island had no others.
+        let mut heir = vec![u32::MAX; islands];
+        let mut whole = vec![true; islands];
+        let mut size = vec![0u32; islands];
+        for (i, &k) in of.iter().enumerate() {
+            let k = k as usize;
+            size[k] += 1;
+            let old = old_of.get(i).copied().unwrap_or(u32::MAX);
+            if size[k] == 1 {
+                heir[k] = old;
+            } else if heir[k] != old {
+                whole[k] = false;
+            }
+        }
+        let mut still_for = vec![0.0f32; islands];
+        let mut asleep = vec![false; islands];
+        for k in 0..islands {
+            let o = heir[k] as usize;
+            if whole[k] && o < self.size.len() && self.size[o] == size[k] {
+                still_for[k] = self.still_for[o];
+                asleep[k] = self.asleep[o];
+            }
+        }
+
+        // The runs of each island, counted first and then filled in.
+        let mut run_start = vec![0u32; islands + 1];
+        for i in 0..points {
+            if i == 0 || of[i] != of[i - 1] {
+                run_start[of[i] as usize + 1] += 1;
+            }
+        }
+        for k in 0..islands {
+            run_start[k + 1] += run_start[k];
+        }
+        let mut runs = vec![(0u32, 0u32); run_start[islands] as usize];
+        let mut next: Vec<u32> = run_start[..islands].to_vec();
+        for i in 0..points {
+            let k = of[i] as usize;
+            if i == 0 || of[i] != of[i - 1] {
+                runs[next[k] as usize] = (i as u32, i as u32 + 1);
+                next[k] += 1;
+            } else {
+                runs[next[k] as usize - 1].1 += 1;
+            }
+        }
+
+        self.of = of;
+        self.run_start = run_start;
+        self.runs = runs;
+        self.size = size;
+        self.still_for = still_for;
+        self.asleep = asleep;
+        self.recount();
+    }
+
+    /// Recounts the sleeping islands and points from the islands' flags.
+    fn recount(&mut self) {
+        self.sleeping = 0;
+        self.sleeping_points = 0;
+        for k in 0..self.size.len() {
+            if self.asleep[k] {
+                self.sleeping += 1;
+                self.sleeping_points += self.size[k] as usize;
+            }
+        }
+        self.pending = true;
+    }
+
+    /// Marks island `k` asleep or awake.
+    fn set_asleep(&mut self, k: usize, asleep: bool) {
+        if self.asleep[k] == asleep {
+            return;
+        }
+        self.asleep[k] = asleep;
+        let size = self.size[k] as usize;
+        if asleep {
+            self.sleeping += 1;
+            self.sleeping_points += size;
+        } else {
+            self.sleeping -= 1;
+            self.sleeping_points -= size;
+        }
+        self.pending = true;
+    }
+
+    /// Wakes every island.
+    pub fn wake_all(&mut self) {
+        self.still_for.fill(0.0);
+        if self.sleeping > 0 {
+            self.asleep.fill(false);
+            self.recount();
+        }
+    }
+
+    /// Wakes the island of point `i` and starts its clock again. A point the islands were
+    /// not built with is on no island yet: nothing to do.
+    pub fn wake_point(&mut self, i: usize) {
+        let Some(&k) = self.of.get(i) else {
+            return;
+        };
+        let k = k as usize;
+        self.still_for[k] = 0.0;
+        self.set_asleep(k, false);
+    }
+
+    /// After a step of `dt`: advances the clock of every awake island whose points are
+    /// all slower than `sleep.speed`, resets the others, and puts to sleep, at rest, each
+    /// island whose clock reached `sleep.time`.
+    pub fn count_stillness(&mut self, s: PointSlicesMut<'_>, sleep: Sleep, dt: f32) {
+        let limit = sleep.speed * sleep.speed;
+        for k in 0..self.size.len() {
+            if self.asleep[k] {
+                continue;
+            }
+            let runs = &self.runs[self.run_start[k] as usize..self.run_start[k + 1] as usize];
+            // A count rather than a search, so that the loop vectorises.
+            let moving: usize = runs
+                .iter()
+                .map(|&(a, b)| {
+                    let (a, b) = (a as usize, b as usize);
+                    s.vx[a..b]
+                        .iter()
+                        .zip(&s.vy[a..b])
+                        .map(|(&x, &y)| usize::from(x * x + y * y > limit))
+                        .sum::<usize>()
+                })
+                .sum();
+            if moving > 0 {
+                self.still_for[k] = 0.0;
+                continue;
+            }
+            self.still_for[k] += dt;
+            if self.still_for[k] >= sleep.time {
+                for &(a, b) in runs {
+                    s.vx[a as usize..b as usize].fill(0.0);
+                    s.vy[a as usize..b as usize].fill(0.0);
+                }
+                self.set_asleep(k, true);
+            }
+        }
+    }
+}

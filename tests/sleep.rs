@@ -1,0 +1,284 @@
+//! Sleeping body by body: islands fall asleep apart, stay exactly put, cost their
+//! neighbours nothing, and wake on a push, a force or a collider that reaches them.
+
+use std::ops::Range;
+
+use verlet::collide::parry::shape::SharedShape;
+use verlet::math::Isometry2;
+use verlet::prelude::*;
+
+const DT: f32 = 1.0 / 60.0;
+
+/// A world with the layers, a ground with friction, damping, and sleeping on.
+pub(crate) fn sleepy_world() -> (World, Layers) {
+    let mut w = World::new(WorldConfig {
+        damping: Damping::from_rate(2.0).unwrap(),
+        sleep: Some(Sleep::default()),
+        ..Default::default()
+    })
+    .unwrap();
+    let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
+    // The coloured solver: the awake links are coloured again as a set of their own.
+    w.edit_stage(l.links, |d, _| d.set_solver(LinkSolver::Coloured))
+        .unwrap();
+    let ground = Material::default().with_friction(0.6, 0.5).unwrap();
+    l.add_ground(&mut w, 0.0, ground).unwrap();
+    (w, l)
+}
+
+/// A blob of 24 points resting just above the ground at `x`.
+fn blob_at(w: &mut World, l: &Layers, x: f32) -> Range<usize> {
+    let spec = BlobSpec::new(vec2(x, 0.32), 0.3, 24);
+    scene::blob(w, l.links, l.areas, &spec).unwrap().points
+}
+
+/// The force that keeps a body moving: a slow sideways sway.
+fn sway(step: usize) -> Vec2 {
+    vec2(0.4 * (step as f32 * 0.05).sin(), 0.0)
+}
+
+fn positions(w: &World, points: Range<usize>) -> Vec<[u32; 2]> {
+    points
+        .map(|i| {
+            let p = w.points().position(i).unwrap();
+            [p.x.to_bits(), p.y.to_bits()]
+        })
+        .collect()
+}
+
+fn asleep(w: &World, points: Range<usize>) -> bool {
+    points
+        .into_iter()
+        .all(|i| w.is_point_asleep(i) == Some(true))
+}
+
+#[test]
+fn a_body_at_rest_sleeps_while_its_neighbour_moves_and_costs_it_no_bit() {
+    let (mut both, l) = sleepy_world();
+    let resting = blob_at(&mut both, &l, 0.0);
+    let swaying = blob_at(&mut both, &l, 2.0);
+    // The swaying blob alone, in the same place: nothing ties the two blobs together, so
+    // it must move exactly as it does beside the other, asleep or awake.
+    let (mut alone, la) = sleepy_world();
+    let single = blob_at(&mut alone, &la, 2.0);
+    let push = swaying.start + 3;
+
+    let mut fell = None;
+    for step in 0..600 {
+        both.apply_force(push, sway(step)).unwrap();
+        alone.apply_force(single.start + 3, sway(step)).unwrap();
+        both.step(DT).unwrap();
+        alone.step(DT).unwrap();
+        assert_eq!(
+            positions(&both, swaying.clone()),
+            positions(&alone, single.clone()),
+            "step {step}: the swaying blob moved differently beside the other"
+        );
+        assert!(
+            !asleep(&both, swaying.clone()),
+            "step {step}: a pushed body sleeps"
+        );
+        if fell.is_none() && asleep(&both, resting.clone()) {
+            fell = Some(step);
+        }
+    }
+    let fell = fell.expect("the resting blob falls asleep");
+    // It needs half a second of stillness after it settled.
+    assert!(fell >= 30, "asleep after {fell} steps");
+    assert_eq!(both.islands(), 2, "two blobs, each its own island");
+    assert_eq!(both.sleeping_points(), resting.len());
+    assert_eq!(both.stats().sleeping_points, resting.len());
+    assert!(!both.is_asleep() && !both.stats().asleep);
+
+    // Asleep, it stays exactly where it is, velocities zero, while the other moves.
+    let still = positions(&both, resting.clone());
+    for step in 600..720 {
+        both.apply_force(push, sway(step)).unwrap();
+        both.step(DT).unwrap();
+    }
+    assert_eq!(positions(&both, resting.clone()), still);
+    assert!(
+        resting
+            .clone()
+            .all(|i| both.points().velocity(i) == Some(Vec2::zeros()))
+    );
+}
+
+#[test]
+fn a_push_wakes_its_own_body_and_no_other() {
+    let (mut w, l) = sleepy_world();
+    let a = blob_at(&mut w, &l, 0.0);
+    let b = blob_at(&mut w, &l, 2.0);
+    let took = (0..1200).find(|_| {
+        w.step(DT).unwrap();
+        w.is_asleep()
+    });
+    assert!(took.is_some(), "both blobs come to rest");
+    assert!(asleep(&w, a.clone()) && asleep(&w, b.clone()));
+    w.step(DT).unwrap();
+    assert_eq!(w.stats().iterations_run, 0, "a world asleep does no work");
+
+    // A rejected call wakes nothing.
+    assert!(w.apply_impulse(usize::MAX, vec2(0.0, 1.0)).is_err());
+    assert!(w.wake_point(usize::MAX).is_err());
+    assert!(w.is_asleep());
+
+    let b_still = positions(&w, b.clone());
+    let top = a.start + 6; // the top of the ring
+    let y0 = w.points().position(top).unwrap().y;
+    w.apply_impulse(top, vec2(0.0, 0.02)).unwrap();
+    assert!(!asleep(&w, a.clone()) && asleep(&w, b.clone()));
+    for _ in 0..5 {
+        w.step(DT).unwrap();
+    }
+    assert!(
+        w.points().position(top).unwrap().y > y0,
+        "the pushed blob moves"
+    );
+    assert_eq!(positions(&w, b.clone()), b_still, "the other sleeps on");
+    assert_eq!(w.sleeping_points(), b.len());
+
+    // A force wakes a body just as well, and so does asking.
+    w.apply_force(b.start, vec2(0.0, 0.0)).unwrap();
+    assert!(!asleep(&w, b.clone()));
+    let took = (0..1200).find(|_| {
+        w.step(DT).unwrap();
+        w.is_asleep()
+    });
+    assert!(took.is_some(), "both come to rest again");
+    w.wake_point(b.start + 2).unwrap();
+    assert!(asleep(&w, a.clone()) && !asleep(&w, b.clone()));
+    w.wake();
+    assert_eq!(w.sleeping_points(), 0);
+}
+
+#[test]
+fn a_kinematic_collider_that_reaches_a_sleeping_body_wakes_it_and_pushes_it() {
+    let (mut w, l) = sleepy_world();
+    let blob = blob_at(&mut w, &l, 0.0);
+    // A wall 4 m to the left, sliding right at 0.5 m/s: it reaches the blob after 7 s.
+    let colliders = w.add_stage(Colliders::new()).unwrap();
+    let wall = Collider::kinematic(
+        SharedShape::cuboid(0.2, 1.0),
+        Isometry2::translation(-4.0, 1.0),
+        vec2(0.5, 0.0),
+        0.0,
+    )
+    .unwrap();
+    w.edit_stage(colliders, |c, _| Ok::<_, WorldError>(c.add(wall)))
+        .unwrap();
+    let x0 = w.points().centroid(blob.clone()).unwrap().x;
+    for _ in 0..(5.0 / DT) as usize {
+        w.step(DT).unwrap();
+    }
+    assert!(
+        asleep(&w, blob.clone()),
+        "at rest long before the wall arrives"
+    );
+    let mut woke = None;
+    for step in 0..(6.0 / DT) as usize {
+        w.step(DT).unwrap();
+        if woke.is_none() && !asleep(&w, blob.clone()) {
+            woke = Some(step);
+        }
+    }
+    let woke = woke.expect("the wall wakes the blob") as f32 * DT + 5.0;
+    // The wall's face is at x = -4.2 + 0.5 t - ... ; it meets the blob's left side
+    // (x = -0.3, less the point radius) at about 7 s.
+    assert!((6.0..7.6).contains(&woke), "woken at {woke} s");
+    let x = w.points().centroid(blob.clone()).unwrap().x;
+    assert!(x > x0 + 1.0, "pushed along: {x0} -> {x}");
+    // And no point of it ever ended a step inside the wall.
+    let face = -4.0 + 0.2 + 0.5 * w.time() as f32;
+    assert!(
+        blob.clone()
+            .all(|i| w.points().position(i).unwrap().x > face - 0.05)
+    );
+}
+
+#[test]
+fn a_sleeping_rope_reports_the_tension_it_held() {
+    let (mut w, l) = sleepy_world();
+    w.edit_stage(l.links, |d, _| {
+        d.set_forces(true);
+        Ok::<_, WorldError>(())
+    })
+    .unwrap();
+    // Ten links hanging straight down from a pin, every link at rest length.
+    let first = w.stage(l.links).unwrap().len();
+    let spec = RopeSpec::new(vec2(-3.0, 3.0), vec2(-3.0, 2.0), 10);
+    let rope = scene::rope(&mut w, l.links, &spec).unwrap();
+    // A blob kept moving beside it, so the world never sleeps whole.
+    let blob = blob_at(&mut w, &l, 2.0);
+    let weight: f32 = (rope.points.start + 1..rope.points.end)
+        .map(|i| 9.81 / w.points().inverse_mass(i).unwrap())
+        .sum();
+
+    let mut before = None;
+    for step in 0..1200 {
+        w.apply_force(blob.start, sway(step)).unwrap();
+        w.step(DT).unwrap();
+        let top = w.stage(l.links).unwrap().force(first).unwrap();
+        if asleep(&w, rope.points.clone()) {
+            break;
+        }
+        before = Some(top);
+    }
+    assert!(asleep(&w, rope.points.clone()), "the rope comes to rest");
+    let before = before.unwrap();
+    assert!(
+        (before - weight).abs() < 0.02 * weight,
+        "the top link carries the rope's weight: {before} N of {weight} N"
+    );
+    for step in 0..120 {
+        w.apply_force(blob.start, sway(step)).unwrap();
+        w.step(DT).unwrap();
+        let top = w.stage(l.links).unwrap().force(first).unwrap();
+        assert!(
+            (top - before).abs() <= 1e-3 * weight,
+            "asleep, the top link reports {top} N; awake it held {before} N"
+        );
+    }
+}
+
+#[test]
+fn a_stage_that_cannot_say_what_it_ties_makes_the_world_one_island() {
+    let (mut w, l) = sleepy_world();
+    let resting = blob_at(&mut w, &l, 0.0);
+    let swaying = blob_at(&mut w, &l, 2.0);
+    // A stage that cannot say which points it ties: the world must assume the worst.
+    w.add_stage(crate::world::Idle).unwrap();
+    for step in 0..600 {
+        w.apply_force(swaying.start, sway(step)).unwrap();
+        w.step(DT).unwrap();
+        assert!(
+            !asleep(&w, resting.clone()),
+            "step {step}: asleep beside a moving body"
+        );
+    }
+    assert_eq!(w.islands(), 1);
+    assert_eq!(w.sleeping_points(), 0);
+}
+
+#[test]
+fn points_added_to_a_sleeping_world_start_awake_on_islands_of_their_own() {
+    let (mut w, l) = sleepy_world();
+    let blob = blob_at(&mut w, &l, 0.0);
+    assert!((0..1200).any(|_| {
+        w.step(DT).unwrap();
+        w.is_asleep()
+    }));
+    let still = positions(&w, blob.clone());
+    let ball = w.add_point(Point::new(vec2(3.0, 1.0))).unwrap();
+    assert!(!w.is_asleep());
+    for _ in 0..30 {
+        w.step(DT).unwrap();
+    }
+    assert!(
+        w.points().position(ball).unwrap().y < 1.0,
+        "the new point falls"
+    );
+    assert_eq!(positions(&w, blob.clone()), still, "the blob sleeps on");
+    assert!(asleep(&w, blob.clone()));
+    assert_eq!(w.islands(), 2);
+}
