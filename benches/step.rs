@@ -161,8 +161,8 @@ fn summary() {
     sleep_summary();
 }
 
-/// The hundred blobs on a floor with friction, damped, with sleeping on.
-fn resting_blobs() -> World {
+/// `count` of the hundred blobs on a floor with friction, damped, with sleeping on.
+fn resting_blobs(count: usize) -> World {
     let mut w = World::new(WorldConfig {
         damping: Damping::from_rate(2.0).unwrap(),
         sleep: Some(Sleep::default()),
@@ -175,7 +175,7 @@ fn resting_blobs() -> World {
         .unwrap();
     let ground = Material::default().with_friction(0.6, 0.5).unwrap();
     l.add_ground(&mut w, 0.0, ground).unwrap();
-    for k in 0..100 {
+    for k in 0..count {
         let centre = vec2((k % 10) as f32 * 0.8, 0.5 + (k / 10) as f32 * 0.8);
         scene::blob(&mut w, l.links, l.areas, &BlobSpec::new(centre, 0.3, 32)).unwrap();
     }
@@ -184,7 +184,7 @@ fn resting_blobs() -> World {
 
 /// What sleeping saves: the resting blobs' step once they are still, awake and asleep.
 fn sleep_summary() {
-    let mut w = resting_blobs();
+    let mut w = resting_blobs(100);
     let frames = (1..=60 * 60).find(|_| {
         w.step(1.0 / 60.0).unwrap();
         w.is_asleep()
@@ -194,8 +194,22 @@ fn sleep_summary() {
         return;
     };
     let asleep = median(15, 10, || w.step(1.0 / 60.0).unwrap());
+    // One blob kept moving by a force on one of its points, every frame: it stays awake,
+    // the 99 others sleep on.
+    let mut frame = 0usize;
+    let mut sway = |w: &mut World| {
+        let push = vec2(0.3 * (frame as f32 * 0.05).sin(), 0.0);
+        w.apply_force(0, push).unwrap();
+        w.step(1.0 / 60.0).unwrap();
+        frame += 1;
+    };
+    let one_awake = median(15, 10, || sway(&mut w));
+    let sleeping = w.sleeping_points();
+    // That blob in a world of its own, swayed the same way: what sleeping cannot save.
+    let mut lone = resting_blobs(1);
+    let alone = median(15, 10, || sway(&mut lone));
     // The same still scene kept awake: a world without sleeping, stepped as long.
-    let mut awake = resting_blobs();
+    let mut awake = resting_blobs(100);
     awake
         .set_config(WorldConfig {
             sleep: None,
@@ -207,9 +221,11 @@ fn sleep_summary() {
     }
     let still = median(15, 10, || awake.step(1.0 / 60.0).unwrap());
     println!(
-        "resting blobs (100 x 32, friction, damped, 8 x 2): asleep after {frames} frames; a still step {:.1} us awake, {:.3} us asleep",
+        "resting blobs (100 x 32, friction, damped, 8 x 2): asleep after {frames} frames; a still step {:.1} us awake, {:.3} us asleep, {:.1} us with one blob kept moving ({sleeping} points asleep; {:.1} us for that blob alone)",
         still.as_secs_f64() * 1e6,
-        asleep.as_secs_f64() * 1e6
+        asleep.as_secs_f64() * 1e6,
+        one_awake.as_secs_f64() * 1e6,
+        alone.as_secs_f64() * 1e6
     );
 }
 

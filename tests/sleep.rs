@@ -282,3 +282,35 @@ fn points_added_to_a_sleeping_world_start_awake_on_islands_of_their_own() {
     assert!(asleep(&w, blob.clone()));
     assert_eq!(w.islands(), 2);
 }
+
+#[test]
+fn a_user_stage_that_says_what_it_ties_lets_its_points_sleep_apart() {
+    let (mut w, l) = sleepy_world();
+    let swaying = blob_at(&mut w, &l, 2.0);
+    // A bead on a circular wire of radius 0.5 m, released a little off the bottom.
+    let bead = w
+        .add_point(Point::new(vec2(
+            -3.0 + 0.5 * 0.2f32.sin(),
+            2.0 - 0.5 * 0.2f32.cos(),
+        )))
+        .unwrap();
+    let mut rails = rail_constraint::CircleRails::new();
+    rails.add(w.points(), bead, vec2(-3.0, 2.0), 0.0).unwrap();
+    w.add_stage(rails).unwrap();
+    let fell = (0..1200).find(|&step| {
+        w.apply_force(swaying.start, sway(step)).unwrap();
+        w.step(DT).unwrap();
+        w.is_point_asleep(bead) == Some(true)
+    });
+    assert!(
+        fell.is_some(),
+        "the bead comes to rest at the bottom and sleeps"
+    );
+    let p = w.points().position(bead).unwrap();
+    assert!(
+        (p - vec2(-3.0, 1.5)).norm() < 1e-3,
+        "at the bottom of the wire: {p:?}"
+    );
+    assert!(!asleep(&w, swaying.clone()));
+    assert_eq!(w.islands(), 2);
+}

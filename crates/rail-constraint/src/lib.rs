@@ -5,6 +5,11 @@
 //! world needs to run it beside the built-in layers: `world.add_stage(rails)`. It is the
 //! worked example of writing your own constraint crate.
 //!
+//! It also shows how a stage lets bodies sleep apart: [`Stage::couple`] says a bead is
+//! tied to no other point, and [`Stage::set_sleeping`] keeps a copy of which points sleep,
+//! so that the solve skips their beads. A stage that left both out would still run, but
+//! would make its world one island that sleeps only when everything is still.
+//!
 //! A bead at `p` on a rail of centre `c` and radius `R` obeys `C = |p - c| - R = 0`. Each
 //! iteration applies the XPBD correction for a point against a fixed curve (the rail has
 //! infinite mass): `dl = (-C - alpha~ lambda) / (w + alpha~)` along `n = (p - c) / |p - c|`,
@@ -26,6 +31,7 @@
 #![deny(missing_docs)]
 
 use thiserror::Error;
+use verlet_core::island::{Couplings, SleepMask, Sleeping};
 use verlet_core::{
     CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2, math::is_finite,
 };
@@ -62,6 +68,8 @@ pub struct CircleRails {
     compliance: Vec<f32>,
     lambda: Vec<f32>,
     inv_dt2: f32,
+    /// Which points sleep: their beads are left alone.
+    asleep: SleepMask,
 }
 
 impl CircleRails {
@@ -148,8 +156,22 @@ impl Stage for CircleRails {
         )
     }
 
+    /// A bead is tied to its rail, which is fixed, and to no other point.
+    fn couple(&self, _: &mut Couplings) -> bool {
+        true
+    }
+
+    fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
+        self.asleep.set(sleeping);
+    }
+
     fn begin_substep(&mut self, _: &mut PointsMut<'_>, ctx: &StepContext) {
-        self.lambda.fill(0.0);
+        // A sleeping bead keeps the multiplier, and so the force, it had.
+        for (l, &i) in self.lambda.iter_mut().zip(&self.bead) {
+            if !self.asleep.point(i as usize) {
+                *l = 0.0;
+            }
+        }
         self.inv_dt2 = ctx.inv_dt2;
     }
 
@@ -160,7 +182,7 @@ impl Stage for CircleRails {
             // p - c, with the large start coordinates subtracted first.
             let d = (points.start(i) - self.centre[k]) + points.displacement(i);
             let len = d.norm();
-            if w <= 0.0 || len <= 1e-9 {
+            if w <= 0.0 || len <= 1e-9 || self.asleep.point(i) {
                 continue;
             }
             let alpha = self.compliance[k] * ctx.inv_dt2;

@@ -219,16 +219,18 @@ impl Stage for Planes {
         self.log.begin_substep(ctx.substep);
         self.touches.clear();
         self.sliding.resize(points.len());
-        for i in 0..points.len() {
-            if points.inv_mass(i) <= 0.0 || self.asleep.point(i) {
-                continue;
-            }
-            let d = points.displacement(i);
-            let reach = points.radius(i) + d.norm() + self.margin;
-            for (k, plane) in self.planes.iter().enumerate() {
-                if plane.signed_distance(points.position(i)) < reach {
-                    self.touches
-                        .push(Touch::new(i as u32, k as u32, self.sliding.get(i)));
+        for run in self.asleep.awake(points.len()) {
+            for i in run {
+                if points.inv_mass(i) <= 0.0 {
+                    continue;
+                }
+                let d = points.displacement(i);
+                let reach = points.radius(i) + d.norm() + self.margin;
+                for (k, plane) in self.planes.iter().enumerate() {
+                    if plane.signed_distance(points.position(i)) < reach {
+                        self.touches
+                            .push(Touch::new(i as u32, k as u32, self.sliding.get(i)));
+                    }
                 }
             }
         }

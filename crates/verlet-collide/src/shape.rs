@@ -776,49 +776,50 @@ impl Stage for Colliders {
             disturbed,
             ..
         } = self;
-        for i in 0..points.len() {
-            if points.inv_mass(i) <= 0.0 {
-                continue;
-            }
-            if asleep.point(i) {
-                // A sleeping point is only looked for, once a step, by the kinematic
-                // colliders that move: one that reaches it wakes its body.
-                if ctx.substep == 0 && !moving.parts.is_empty() {
-                    let p = Point2::from(points.position(i));
-                    let reach = points.radius(i).max(skin) + margin;
-                    let aabb = Aabb::new(p, p).loosened(reach);
-                    let mut reached = false;
-                    moving.overlapping(&aabb, |j| {
-                        let part = &parts[j as usize];
-                        reached |= part.pose != part.prev;
-                    });
-                    if reached {
-                        disturbed.push(i as u32);
-                    }
-                }
-                continue;
-            }
-            let (s, d) = (points.start(i), points.displacement(i));
-            let grow = points.radius(i).max(skin) + d.norm() + margin;
-            let (a, b) = (Point2::from(s), Point2::from(points.position(i)));
-            let aabb = Aabb::new(a.inf(&b), a.sup(&b)).loosened(grow);
-            for tree in [&*fixed, &*moving] {
-                tree.overlapping(&aabb, |j| {
+        // A sleeping point is only looked for, once a step, by the kinematic colliders
+        // that move: one that reaches it wakes its body.
+        if asleep.any() && ctx.substep == 0 && !moving.parts.is_empty() {
+            for i in (0..points.len()).filter(|&i| asleep.point(i)) {
+                let p = Point2::from(points.position(i));
+                let reach = points.radius(i).max(skin) + margin;
+                let aabb = Aabb::new(p, p).loosened(reach);
+                let mut reached = false;
+                moving.overlapping(&aabb, |j| {
                     let part = &parts[j as usize];
-                    let at_end = part
-                        .pose
-                        .rotation
-                        .inverse_transform_vector(&(s - part.pose.translation.vector));
-                    let at_start = part
-                        .prev
-                        .rotation
-                        .inverse_transform_vector(&(s - part.prev.translation.vector));
-                    touches.push(Touch::new(i as u32, j, sliding.get(i)));
-                    frames.push(Frame {
-                        start: at_start,
-                        shift: at_end - at_start,
-                    });
+                    reached |= part.pose != part.prev;
                 });
+                if reached {
+                    disturbed.push(i as u32);
+                }
+            }
+        }
+        for run in asleep.awake(points.len()) {
+            for i in run {
+                if points.inv_mass(i) <= 0.0 {
+                    continue;
+                }
+                let (s, d) = (points.start(i), points.displacement(i));
+                let grow = points.radius(i).max(skin) + d.norm() + margin;
+                let (a, b) = (Point2::from(s), Point2::from(points.position(i)));
+                let aabb = Aabb::new(a.inf(&b), a.sup(&b)).loosened(grow);
+                for tree in [&*fixed, &*moving] {
+                    tree.overlapping(&aabb, |j| {
+                        let part = &parts[j as usize];
+                        let at_end = part
+                            .pose
+                            .rotation
+                            .inverse_transform_vector(&(s - part.pose.translation.vector));
+                        let at_start = part
+                            .prev
+                            .rotation
+                            .inverse_transform_vector(&(s - part.prev.translation.vector));
+                        touches.push(Touch::new(i as u32, j, sliding.get(i)));
+                        frames.push(Frame {
+                            start: at_start,
+                            shift: at_end - at_start,
+                        });
+                    });
+                }
             }
         }
     }

@@ -155,11 +155,13 @@ impl<'a> Sleeping<'a> {
     }
 }
 
-/// A stage's own copy of which points sleep, for stages that look points up one by one
-/// (a contact stage skipping sleeping points).
+/// A stage's own copy of which points sleep, for stages that go through the points one
+/// by one (a contact stage): the flags, and the awake points as runs of indices.
 #[derive(Debug, Clone, Default)]
 pub struct SleepMask {
     asleep: Vec<bool>,
+    /// The awake points below `asleep.len()`, as runs `start..end` in order.
+    awake: Vec<(u32, u32)>,
 }
 
 impl SleepMask {
@@ -167,6 +169,21 @@ impl SleepMask {
     pub fn set(&mut self, sleeping: &Sleeping<'_>) {
         self.asleep.clear();
         self.asleep.extend_from_slice(sleeping.flags());
+        self.awake.clear();
+        let mut start = None;
+        for (i, &asleep) in self.asleep.iter().enumerate() {
+            match (asleep, start) {
+                (false, None) => start = Some(i as u32),
+                (true, Some(s)) => {
+                    self.awake.push((s, i as u32));
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(s) = start {
+            self.awake.push((s, self.asleep.len() as u32));
+        }
     }
 
     /// Whether point `i` sleeps (false for a point the mask does not cover).
@@ -178,6 +195,18 @@ impl SleepMask {
     /// Whether any point sleeps.
     pub fn any(&self) -> bool {
         !self.asleep.is_empty()
+    }
+
+    /// The awake points among `0..points`, as ranges in order: all of them while none
+    /// sleeps. Points beyond the mask, added since, are awake.
+    pub fn awake(&self, points: usize) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+        let covered = self.asleep.len().min(points);
+        let runs = self
+            .awake
+            .iter()
+            .map(move |&(a, b)| a as usize..(b as usize).min(covered))
+            .filter(|r| !r.is_empty());
+        runs.chain(std::iter::once(covered..points).filter(|r| !r.is_empty()))
     }
 }
 
@@ -231,9 +260,17 @@ mod tests {
         assert!(!Sleeping::new(&awake).any() && Sleeping::new(&awake).flags().is_empty());
         assert!(!Sleeping::none().point(0));
         let mut mask = SleepMask::default();
+        assert_eq!(mask.awake(4).collect::<Vec<_>>(), [0..4]);
         mask.set(&s);
         assert!(mask.any() && mask.point(1) && !mask.point(2) && !mask.point(9));
+        // Point 1 sleeps; 0 and 2 are awake, and so are 3 and 4, added since.
+        assert_eq!(mask.awake(5).collect::<Vec<_>>(), [0..1, 2..3, 3..5]);
+        let tail = [false, true, true];
+        mask.set(&Sleeping::new(&tail));
+        assert_eq!(mask.awake(3).collect::<Vec<_>>(), [0..1]);
+        assert_eq!(mask.awake(2).collect::<Vec<_>>(), [0..1]);
         mask.set(&Sleeping::none());
         assert!(!mask.any() && !mask.point(1));
+        assert_eq!(mask.awake(2).collect::<Vec<_>>(), [0..2]);
     }
 }
