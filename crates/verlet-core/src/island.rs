@@ -259,18 +259,19 @@ mod tests {
         let awake = [false; 3];
         assert!(!Sleeping::new(&awake).any() && Sleeping::new(&awake).flags().is_empty());
         assert!(!Sleeping::none().point(0));
+        let runs = |m: &SleepMask, n| m.awake(n).map(|r| (r.start, r.end)).collect::<Vec<_>>();
         let mut mask = SleepMask::default();
-        assert_eq!(mask.awake(4).collect::<Vec<_>>(), [0..4]);
+        assert_eq!(runs(&mask, 4), [(0, 4)]);
         mask.set(&s);
         assert!(mask.any() && mask.point(1) && !mask.point(2) && !mask.point(9));
         // Point 1 sleeps; 0 and 2 are awake, and so are 3 and 4, added since.
-        assert_eq!(mask.awake(5).collect::<Vec<_>>(), [0..1, 2..3, 3..5]);
+        assert_eq!(runs(&mask, 5), [(0, 1), (2, 3), (3, 5)]);
         let tail = [false, true, true];
         mask.set(&Sleeping::new(&tail));
-        assert_eq!(mask.awake(3).collect::<Vec<_>>(), [0..1]);
-        assert_eq!(mask.awake(2).collect::<Vec<_>>(), [0..1]);
+        assert_eq!(runs(&mask, 3), [(0, 1)]);
+        assert_eq!(runs(&mask, 2), [(0, 1)]);
         mask.set(&Sleeping::none());
         assert!(!mask.any() && !mask.point(1));
-        assert_eq!(mask.awake(2).collect::<Vec<_>>(), [0..2]);
+        assert_eq!(runs(&mask, 2), [(0, 2)]);
     }
 }
