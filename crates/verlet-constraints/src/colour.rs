@@ -258,6 +258,71 @@ impl ColourLayout {
         out
     }
 
+    /// The layout [`build`](Self::build) would give the constraints `id` keeps, where
+    /// `id[k]` is constraint `k`'s index among the kept ones, `u32::MAX` for one left out;
+    /// the kept constraints must be whole islands (no point of a kept one is in a left-out
+    /// one). Then colouring them alone gives each the colour it has here, for greedy
+    /// colouring looks only at constraints sharing a point, and sorting keeps their order:
+    /// the slots are filtered, the runs found again, and nothing coloured or sorted. For a
+    /// set whose bodies sleep apart.
+    pub fn subset(&self, id: &[u32]) -> Self {
+        let mut id_of = vec![0u32; self.a.len()];
+        for (k, &s) in self.slot_of.iter().enumerate() {
+            id_of[s as usize] = k as u32;
+        }
+        let kept: Vec<u32> = (0..self.a.len() as u32)
+            .filter(|&s| id[id_of[s as usize] as usize] != u32::MAX)
+            .collect();
+        let m = kept.len();
+        let pick = |v: &[f32]| kept.iter().map(|&s| v[s as usize]).collect::<Column>();
+        let mut out = ColourLayout {
+            a: kept.iter().map(|&s| self.a[s as usize]).collect(),
+            b: kept.iter().map(|&s| self.b[s as usize]).collect(),
+            rest: pick(&self.rest),
+            compliance: pick(&self.compliance),
+            stiffness: pick(&self.stiffness),
+            lambda: Column::zeros(m),
+            grad0: vec![[0.0; 2]; m],
+            s0: [Column::zeros(m), Column::zeros(m)],
+            slot_of: vec![0; m],
+            ..Default::default()
+        };
+        for (t, &s) in kept.iter().enumerate() {
+            out.slot_of[id[id_of[s as usize] as usize] as usize] = t as u32;
+        }
+        out.extent = out
+            .a
+            .iter()
+            .chain(&out.b)
+            .map(|&i| i + 1)
+            .max()
+            .unwrap_or(0);
+        let mut t = 0;
+        for batch in &self.batches {
+            let start = t;
+            while t < m && kept[t] < batch.slots.end {
+                t += 1;
+            }
+            if t == start {
+                continue;
+            }
+            let first_segment = out.segments.len() as u32;
+            if batch.sequential {
+                out.push(start, t, false);
+            } else {
+                out.segment(start, t);
+                let widest = (start..t).map(|u| out.b[u] - out.a[u]).max();
+                out.span = out.span.max(widest.unwrap_or(0));
+            }
+            out.batches.push(Batch {
+                segments: first_segment..out.segments.len() as u32,
+                slots: start as u32..t as u32,
+                sequential: batch.sequential,
+            });
+        }
+        out
+    }
+
     /// Splits slots `s..end` of one colour into runs and gathered stretches.
     fn segment(&mut self, mut s: usize, end: usize) {
         let mut gathered = s;
@@ -1503,6 +1568,95 @@ mod tests {
         for k in 0..n {
             let s = l.slot_of[k] as usize;
             assert_eq!((l.a[s], l.b[s]), (a[k].min(b[k]), a[k].max(b[k])));
+        }
+    }
+
+    #[test]
+    fn a_subset_of_whole_islands_is_laid_out_as_if_alone() {
+        // Three grids side by side in the cloth layout, 12, 9 and 16 wide, with diagonals
+        // (gathered) and, in the middle one, a fan of links on one point (the overflow
+        // batch); compliances and rest lengths vary.
+        let mut links: Vec<(u32, u32)> = Vec::new();
+        let mut base = 0;
+        for (g, (w, h)) in [(12u32, 5u32), (9, 7), (16, 4)].into_iter().enumerate() {
+            let at = |r, c| base + cloth_index(w, r, c);
+            for r in 0..h {
+                for c in 0..w {
+                    if c + 1 < w {
+                        links.push((at(r, c), at(r, c + 1)));
+                    }
+                    if r + 1 < h {
+                        links.push((at(r, c), at(r + 1, c)));
+                        if c + 1 < w && (r + c) % 3 == 0 {
+                            links.push((at(r, c), at(r + 1, c + 1)));
+                        }
+                    }
+                }
+            }
+            if g == 1 {
+                for q in 1..w * h {
+                    links.push((at(0, 0), base + q));
+                }
+            }
+            base += w * h;
+        }
+        let (a, b): (Vec<u32>, Vec<u32>) = links.iter().copied().unzip();
+        let n = a.len();
+        let rest: Vec<f32> = (0..n).map(|k| 0.1 + (k % 5) as f32 * 1e-3).collect();
+        let compliance: Vec<f32> = (0..n)
+            .map(|k| if k % 7 == 0 { 1e-4 } else { 0.0 })
+            .collect();
+        let stiffness = vec![1.0; n];
+        let whole = ColourLayout::build(&a, &b, &rest, &compliance, &stiffness);
+        assert!(whole.batches.iter().any(|x| x.sequential));
+        // Keep each pair of the three grids in turn, and each one alone.
+        let grid_of = |i: u32| match i {
+            i if i < 60 => 0,
+            i if i < 123 => 1,
+            _ => 2,
+        };
+        for keep in [
+            [true, true, false],
+            [true, false, true],
+            [false, true, true],
+            [false, true, false],
+            [true, false, false],
+        ] {
+            let mut id = vec![u32::MAX; n];
+            let mut kept = 0;
+            for k in 0..n {
+                if keep[grid_of(a[k])] {
+                    id[k] = kept;
+                    kept += 1;
+                }
+            }
+            let pick = |v: &[f32]| {
+                (0..n)
+                    .filter(|&k| id[k] != u32::MAX)
+                    .map(|k| v[k])
+                    .collect::<Vec<_>>()
+            };
+            let ids: Vec<usize> = (0..n).filter(|&k| id[k] != u32::MAX).collect();
+            let (sa, sb): (Vec<u32>, Vec<u32>) = ids.iter().map(|&k| (a[k], b[k])).unzip();
+            let alone = ColourLayout::build(
+                &sa,
+                &sb,
+                &pick(&rest),
+                &pick(&compliance),
+                &pick(&stiffness),
+            );
+            let sub = whole.subset(&id);
+            assert_eq!((&sub.a, &sub.b), (&alone.a, &alone.b), "{keep:?}");
+            assert!(sub.rest == alone.rest && sub.compliance == alone.compliance);
+            assert!(sub.stiffness == alone.stiffness && sub.lambda == alone.lambda);
+            assert_eq!(sub.slot_of, alone.slot_of);
+            assert_eq!(sub.segments, alone.segments);
+            assert_eq!(sub.batches, alone.batches);
+            assert_eq!((sub.span, sub.extent), (alone.span, alone.extent));
+            assert_eq!(
+                (sub.grad0.len(), sub.s0[0].len()),
+                (alone.grad0.len(), alone.s0[0].len())
+            );
         }
     }
 

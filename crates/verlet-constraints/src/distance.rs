@@ -463,6 +463,12 @@ impl DistanceConstraints {
             links.push(a, b, self.rest[k], self.stiffness[k], self.compliance[k]);
         }
         links.trees_dirty = true;
+        if self.solver == Solver::Coloured && !self.colours_dirty {
+            // Filtered from the whole set's layout: the layout they would get alone,
+            // without colouring them again.
+            links.colours = self.colours.subset(&index);
+            links.colours_dirty = false;
+        }
         self.awake = Some(Box::new(AwakeLinks { links, index }));
     }
 
@@ -931,7 +937,8 @@ impl Stage for DistanceConstraints {
     }
 
     /// Links whose points sleep are left out: the awake ones are solved as a set of their
-    /// own, built anew at each change (coloured again, for the coloured solver).
+    /// own, built anew at each change (for the coloured solver, filtered from the whole
+    /// set's layout, which they would get alone too).
     fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
         self.fold_awake();
         if sleeping.any() {
