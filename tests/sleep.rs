@@ -90,13 +90,22 @@ fn a_body_at_rest_sleeps_while_its_neighbour_moves_and_costs_it_no_bit() {
     assert_eq!(both.stats().sleeping_points, resting.len());
     assert!(!both.is_asleep() && !both.stats().asleep);
 
-    // Asleep, it stays exactly where it is, velocities zero, while the other moves.
+    // Asleep, it stays exactly where it is, velocities zero, while the other moves; and
+    // it keeps the contacts with the ground it had.
     let still = positions(&both, resting.clone());
+    let contacts = |w: &World| {
+        let planes = w.stage(l.planes).unwrap();
+        let of = |i: usize| planes.contacts_of(i).to_vec();
+        resting.clone().flat_map(of).collect::<Vec<_>>()
+    };
+    let touching = contacts(&both);
+    assert!(touching.len() >= 3, "resting on {} points", touching.len());
     for step in 600..720 {
         both.apply_force(push, sway(step)).unwrap();
         both.step(DT).unwrap();
     }
     assert_eq!(positions(&both, resting.clone()), still);
+    assert_eq!(contacts(&both), touching);
     assert!(
         resting
             .clone()

@@ -53,6 +53,7 @@
 //! threshold do not bounce, so resting contact does not jitter. A contact that a
 //! constraint pulled away from the surface during the substep is left alone.
 
+use verlet_core::island::SleepMask;
 use verlet_core::{Vec2, VelocitiesMut, math::perp};
 
 use crate::material::Material;
@@ -240,10 +241,15 @@ pub(crate) struct ContactLog {
 }
 
 impl ContactLog {
-    /// Starts a substep; the first substep of a step forgets the previous step.
-    pub fn begin_substep(&mut self, substep: u32) {
+    /// Starts a substep; the first substep of a step forgets the previous step, except
+    /// the contacts of the points `asleep` names, which a sleeping body keeps.
+    pub fn begin_substep(&mut self, substep: u32, asleep: &SleepMask) {
         if substep == 0 {
-            self.contacts.clear();
+            if asleep.any() {
+                self.contacts.retain(|c| asleep.point(c.point as usize));
+            } else {
+                self.contacts.clear();
+            }
         }
     }
 
@@ -323,6 +329,7 @@ fn deepest(into: &mut Contact, other: Contact) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use verlet_core::island::Sleeping;
     use verlet_core::math::vec2;
 
     #[test]
@@ -371,7 +378,8 @@ mod tests {
         b.record(vec2(0.0, 1.0), 0.02, -1.0);
         let mut c = Touch::new(3, 0, false);
         c.record(vec2(0.0, 1.0), 0.05, -1.0);
-        log.begin_substep(0);
+        let awake = SleepMask::default();
+        log.begin_substep(0, &awake);
         log.end_substep(&[b, a], |t| t);
         a.record(vec2(1.0, 0.0), 0.03, -1.0);
         log.end_substep(&[Touch::new(1, 0, false), a, c], |t| t);
@@ -382,7 +390,14 @@ mod tests {
         assert_eq!(log.with(1).count(), 2);
         assert_eq!(log.of(3).len(), 2);
         assert!(log.of(1).is_empty());
-        log.begin_substep(0);
+        // Point 3 sleeps: its contacts stay, and the others go.
+        let flags = [false, false, false, true];
+        let mut asleep = SleepMask::default();
+        asleep.set(&Sleeping::new(&flags));
+        log.begin_substep(0, &asleep);
+        let keys: Vec<_> = log.all().iter().map(|c| (c.point, c.collider)).collect();
+        assert_eq!(keys, [(3, 0), (3, 1)]);
+        log.begin_substep(0, &awake);
         assert!(log.all().is_empty());
     }
 }

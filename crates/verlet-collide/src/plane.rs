@@ -209,14 +209,14 @@ impl Stage for Planes {
         true
     }
 
-    /// Sleeping points are not tested against the geometry: a body at rest keeps its
-    /// contacts' last state, and edits of the geometry wake every body.
+    /// Sleeping points are not tested against the planes, and keep the contacts they had
+    /// when they fell asleep ([`Planes::contacts`]); edits of the planes wake every body.
     fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
         self.asleep.set(sleeping);
     }
 
     fn begin_substep(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
-        self.log.begin_substep(ctx.substep);
+        self.log.begin_substep(ctx.substep, &self.asleep);
         self.touches.clear();
         self.sliding.resize(points.len());
         for run in self.asleep.awake(points.len()) {

@@ -731,9 +731,10 @@ impl Stage for Colliders {
         true
     }
 
-    /// Sleeping points are not tested against the fixed colliders, and are looked for by
-    /// the moving kinematic ones only to wake them ([`Stage::take_disturbed`]). Edits of
-    /// the colliders wake every body.
+    /// Sleeping points are not tested against the fixed colliders, and keep the contacts
+    /// they had when they fell asleep ([`Colliders::contacts`]); the moving kinematic
+    /// colliders look for them only to wake them ([`Stage::take_disturbed`]). Edits of the
+    /// colliders wake every body.
     fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
         self.asleep.set(sleeping);
     }
@@ -754,7 +755,7 @@ impl Stage for Colliders {
     }
 
     fn begin_substep(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
-        self.log.begin_substep(ctx.substep);
+        self.log.begin_substep(ctx.substep, &self.asleep);
         if self.stale {
             self.rebuild();
         }
