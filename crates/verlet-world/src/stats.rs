@@ -75,11 +75,15 @@ impl StepStats {
 impl fmt::Display for StepStats {
     /// A small table: one line per stage with its time and worst error.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(
+        write!(
             f,
             "step {} dt {:.4} s, {} substeps x {} iterations, total {:?}, integrate {:?}",
             self.steps, self.dt, self.substeps, self.iterations, self.total, self.integrate
         )?;
+        if self.sleeping_points > 0 {
+            write!(f, ", {} points asleep", self.sleeping_points)?;
+        }
+        writeln!(f)?;
         for s in &self.stages {
             let err = s.max_error.map_or("-".to_string(), |e| format!("{e:.3e}"));
             let state = if s.quarantined {

@@ -697,9 +697,13 @@ impl World {
         } = self.config;
 
         self.active.clear();
+        // While bodies sleep, only the stages that leave them alone run. Another stage can
+        // only be there when the world is one island, which sleeps whole: it runs then only
+        // because a stage moves on its own clock, and must not move what sleeps.
+        let some_asleep = self.islands.sleeping_points() > 0;
         for (pos, &i) in self.order.iter().enumerate() {
             let e = &self.stages[i as usize];
-            let run = !e.quarantined && e.stage.has_work();
+            let run = !e.quarantined && e.stage.has_work() && (e.couples || !some_asleep);
             let s = &mut self.stats.stages[pos];
             s.active = run;
             s.time = Duration::ZERO;
