@@ -717,7 +717,6 @@ impl World {
             integrate: Duration::ZERO,
         };
         let (mut repaired, mut iterations_run) = (0, 0);
-        let all = [(0, self.points.len() as u32)];
         // Without velocity work between a commit and the next prediction, the two go
         // through the points together.
         let fuse = !self.active.iter().any(|&pos| {
@@ -739,11 +738,12 @@ impl World {
 
             if substep == 0 || !fuse {
                 let last_h = self.last_h;
-                let (points, awake) = (&mut self.points, awake_runs(&self.islands, &all));
+                let (points, awake) = (&mut self.points, awake_runs(&self.islands));
                 clock.integrate(|| {
-                    for s in runs(points, awake) {
+                    each_run(points, awake, |s| {
                         predict(s, h, last_h, gravity, damping, threads);
-                    }
+                        0
+                    })
                 });
             }
             {
@@ -797,23 +797,17 @@ impl World {
                     damping,
                     forces: self.forced,
                 };
-                let (points, awake) = (&mut self.points, awake_runs(&self.islands, &all));
-                repaired += clock.integrate(|| {
-                    runs(points, awake)
-                        .map(|s| commit_predict(s, h, next, threads))
-                        .sum::<usize>()
-                });
+                let (points, awake) = (&mut self.points, awake_runs(&self.islands));
+                repaired += clock
+                    .integrate(|| each_run(points, awake, |s| commit_predict(s, h, next, threads)));
                 continue;
             }
             // Every FLUSH_EVERY steps the last commit also flushes values too small to
             // matter.
             let flush = last && self.stats.steps.is_multiple_of(FLUSH_EVERY);
-            let (points, awake) = (&mut self.points, awake_runs(&self.islands, &all));
-            repaired += clock.integrate(|| {
-                runs(points, awake)
-                    .map(|s| commit(s, h, threads, flush))
-                    .sum::<usize>()
-            });
+            let (points, awake) = (&mut self.points, awake_runs(&self.islands));
+            repaired +=
+                clock.integrate(|| each_run(points, awake, |s| commit(s, h, threads, flush)));
             {
                 let mut view = VelocitiesMut::from_slices(self.points.slices_mut());
                 for &pos in &self.active {
@@ -900,31 +894,33 @@ fn stay_at_hand(done: &std::sync::atomic::AtomicBool, helpers: u32) {
     });
 }
 
-/// The runs of awake points: `all` of them while no body sleeps.
+/// The runs of awake points; `None` while no body sleeps, for all of them.
 #[inline]
-fn awake_runs<'a>(islands: &'a Islands, all: &'a [Run; 1]) -> &'a [Run] {
-    if islands.sleeping_points() == 0 {
-        all
-    } else {
-        islands.awake()
-    }
+fn awake_runs(islands: &Islands) -> Option<&[Run]> {
+    (islands.sleeping_points() > 0).then(|| islands.awake())
 }
 
-/// The slices of each of the `awake` runs of points, in order.
-fn runs<'p>(points: &'p mut Points, awake: &[Run]) -> impl Iterator<Item = PointSlicesMut<'p>> {
+/// Calls `f` on the slices of each run of `awake` points in turn (of all of them for
+/// `None`), and sums what it returns.
+#[inline]
+fn each_run(
+    points: &mut Points,
+    awake: Option<&[Run]>,
+    mut f: impl FnMut(PointSlicesMut<'_>) -> usize,
+) -> usize {
+    let Some(runs) = awake else {
+        return f(points.slices_mut());
+    };
     // The runs are in order and disjoint: each is split off the rest in turn.
-    let mut rest = Some(points.slices_mut());
-    let mut at = 0usize;
-    awake.iter().map(move |&(a, b)| {
-        let (_, tail) = rest
-            .take()
-            .expect("one run at a time")
-            .split_at(a as usize - at);
+    let (mut rest, mut at) = (points.slices_mut(), 0usize);
+    let mut sum = 0;
+    for &(a, b) in runs {
+        let (_, tail) = rest.split_at(a as usize - at);
         let (run, tail) = tail.split_at((b - a) as usize);
-        rest = Some(tail);
-        at = b as usize;
-        run
-    })
+        sum += f(run);
+        (rest, at) = (tail, b as usize);
+    }
+    sum
 }
 
 /// Integration's first half, across threads when the world has them.
