@@ -134,7 +134,7 @@ fn main() -> Result<(), WorldError> {
         let stats = world.stats().stage("colliders").and_then(|s| s.max_error);
         worst = worst.max(stats.unwrap_or(0.0));
         if frame % 60 == 0 {
-            let contacts = world.stage(level)?.contacts();
+            let contacts: Vec<_> = world.stage(level)?.contacts().collect();
             let points: BTreeSet<u32> = contacts.iter().map(|c| c.point).collect();
             let colliders: BTreeSet<u32> = contacts.iter().map(|c| c.collider).collect();
             let lowest = bodies

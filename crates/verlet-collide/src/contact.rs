@@ -232,24 +232,36 @@ impl Sliding {
 ///
 /// Each substep's contacts arrive in point order (the candidate pairs are made point by
 /// point), so merging them into the step's list is linear: no sort, and no allocation
-/// once the two buffers have grown to the scene's number of contacts.
+/// once the buffers have grown to the scene's number of contacts. The contacts of sleeping
+/// points are kept aside, as they were when the points fell asleep, and merged in once a
+/// step, after the last substep.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct ContactLog {
     contacts: Vec<Contact>,
     fresh: Vec<Contact>,
     merged: Vec<Contact>,
+    /// The sleeping points' contacts.
+    asleep: Vec<Contact>,
 }
 
 impl ContactLog {
-    /// Starts a substep; the first substep of a step forgets the previous step, except
-    /// the contacts of the points `asleep` names, which a sleeping body keeps.
-    pub fn begin_substep(&mut self, substep: u32, asleep: &SleepMask) {
+    /// The points `asleep` names now sleep: their contacts of the last step are kept, and
+    /// those of points awake again go (the next step finds them again).
+    pub fn set_sleeping(&mut self, asleep: &SleepMask) {
+        merge(&mut self.contacts, &self.asleep, &mut self.merged);
+        self.asleep.clear();
+        let kept = self
+            .contacts
+            .iter()
+            .filter(|c| asleep.point(c.point as usize));
+        self.asleep.extend(kept);
+        self.contacts.retain(|c| !asleep.point(c.point as usize));
+    }
+
+    /// Starts a substep; the first substep of a step forgets the previous step.
+    pub fn begin_substep(&mut self, substep: u32) {
         if substep == 0 {
-            if asleep.any() {
-                self.contacts.retain(|c| asleep.point(c.point as usize));
-            } else {
-                self.contacts.clear();
-            }
+            self.contacts.clear();
         }
     }
 
@@ -275,44 +287,100 @@ impl ContactLog {
                 self.fresh.insert(k, c);
             }
         }
-        self.merged.clear();
-        let (old, new) = (&self.contacts, &self.fresh);
-        let (mut i, mut j) = (0, 0);
-        while i < old.len() || j < new.len() {
-            let next = if j == new.len() || (i < old.len() && key(&old[i]) < key(&new[j])) {
-                i += 1;
-                old[i - 1]
-            } else if i == old.len() || key(&new[j]) < key(&old[i]) {
-                j += 1;
-                new[j - 1]
-            } else {
-                let mut c = old[i];
-                deepest(&mut c, new[j]);
-                i += 1;
-                j += 1;
-                c
-            };
-            self.merged.push(next);
-        }
-        std::mem::swap(&mut self.contacts, &mut self.merged);
+        merge(&mut self.contacts, &self.fresh, &mut self.merged);
     }
 
-    /// Every contact of the last step.
-    pub fn all(&self) -> &[Contact] {
-        &self.contacts
+    /// Every contact of the last step, the sleeping points' included, by point then
+    /// collider.
+    pub fn all(&self) -> Contacts<'_> {
+        Contacts {
+            awake: &self.contacts,
+            asleep: &self.asleep,
+        }
     }
 
     /// The contacts of the last step with collider (or plane) `collider`, by point.
     pub fn with(&self, collider: u32) -> impl Iterator<Item = &Contact> + '_ {
-        self.contacts.iter().filter(move |c| c.collider == collider)
+        self.all().filter(move |c| c.collider == collider)
     }
 
     /// The contacts of the last step of point `point`, by collider.
     pub fn of(&self, point: u32) -> &[Contact] {
-        let lo = self.contacts.partition_point(|c| c.point < point);
-        let hi = self.contacts.partition_point(|c| c.point <= point);
-        &self.contacts[lo..hi]
+        let of = |list: &[Contact]| {
+            let lo = list.partition_point(|c| c.point < point);
+            let hi = list.partition_point(|c| c.point <= point);
+            lo..hi
+        };
+        // A point is awake or asleep: its contacts are all in one list.
+        let r = of(&self.contacts);
+        if r.is_empty() {
+            &self.asleep[of(&self.asleep)]
+        } else {
+            &self.contacts[r]
+        }
     }
+}
+
+/// The contacts of a step, awake and sleeping points' merged, by point then collider: what
+/// [`Planes::contacts`](crate::Planes::contacts) and
+/// [`Colliders::contacts`](crate::Colliders::contacts) return.
+#[derive(Debug, Clone)]
+pub struct Contacts<'a> {
+    awake: &'a [Contact],
+    asleep: &'a [Contact],
+}
+
+impl<'a> Iterator for Contacts<'a> {
+    type Item = &'a Contact;
+
+    fn next(&mut self) -> Option<&'a Contact> {
+        let take_awake = match (self.awake.first(), self.asleep.first()) {
+            (Some(a), Some(s)) => key(a) < key(s),
+            (Some(_), None) => true,
+            (None, Some(_)) => false,
+            (None, None) => return None,
+        };
+        let list = if take_awake {
+            &mut self.awake
+        } else {
+            &mut self.asleep
+        };
+        let (first, rest) = list.split_first()?;
+        *list = rest;
+        Some(first)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let n = self.awake.len() + self.asleep.len();
+        (n, Some(n))
+    }
+}
+
+impl ExactSizeIterator for Contacts<'_> {}
+
+/// Merges the sorted `new` into the sorted `into`, keeping the deepest entry of a pair in
+/// both; `scratch` is the buffer the merge goes through.
+fn merge(into: &mut Vec<Contact>, new: &[Contact], scratch: &mut Vec<Contact>) {
+    scratch.clear();
+    let old = &*into;
+    let (mut i, mut j) = (0, 0);
+    while i < old.len() || j < new.len() {
+        let next = if j == new.len() || (i < old.len() && key(&old[i]) < key(&new[j])) {
+            i += 1;
+            old[i - 1]
+        } else if i == old.len() || key(&new[j]) < key(&old[i]) {
+            j += 1;
+            new[j - 1]
+        } else {
+            let mut c = old[i];
+            deepest(&mut c, new[j]);
+            i += 1;
+            j += 1;
+            c
+        };
+        scratch.push(next);
+    }
+    std::mem::swap(into, scratch);
 }
 
 fn key(c: &Contact) -> (u32, u32) {
@@ -378,26 +446,40 @@ mod tests {
         b.record(vec2(0.0, 1.0), 0.02, -1.0);
         let mut c = Touch::new(3, 0, false);
         c.record(vec2(0.0, 1.0), 0.05, -1.0);
-        let awake = SleepMask::default();
-        log.begin_substep(0, &awake);
+        log.begin_substep(0);
         log.end_substep(&[b, a], |t| t);
         a.record(vec2(1.0, 0.0), 0.03, -1.0);
         log.end_substep(&[Touch::new(1, 0, false), a, c], |t| t);
-        let all = log.all();
+        let all: Vec<Contact> = log.all().copied().collect();
         let keys: Vec<_> = all.iter().map(|c| (c.point, c.collider)).collect();
         assert_eq!(keys, [(2, 1), (3, 0), (3, 1)], "{all:?}");
         assert_eq!(all[2].depth, 0.03);
         assert_eq!(log.with(1).count(), 2);
         assert_eq!(log.of(3).len(), 2);
         assert!(log.of(1).is_empty());
-        // Point 3 sleeps: its contacts stay, and the others go.
+        // Point 3 sleeps: its contacts stay, as they were, through later steps.
         let flags = [false, false, false, true];
         let mut asleep = SleepMask::default();
         asleep.set(&Sleeping::new(&flags));
-        log.begin_substep(0, &asleep);
-        let keys: Vec<_> = log.all().iter().map(|c| (c.point, c.collider)).collect();
-        assert_eq!(keys, [(3, 0), (3, 1)]);
-        log.begin_substep(0, &awake);
-        assert!(log.all().is_empty());
+        log.set_sleeping(&asleep);
+        let (mut d, mut e) = (Touch::new(4, 0, false), Touch::new(2, 1, false));
+        d.record(vec2(0.0, 1.0), 0.04, -1.0);
+        e.record(vec2(0.0, 1.0), 0.01, -1.0);
+        log.begin_substep(0);
+        log.end_substep(&[e, d], |t| t);
+        let keys = |log: &ContactLog| log.all().map(|c| (c.point, c.collider)).collect::<Vec<_>>();
+        assert_eq!(keys(&log), [(2, 1), (3, 0), (3, 1), (4, 0)]);
+        assert_eq!(log.all().len(), 4);
+        assert_eq!(
+            (log.of(3).len(), log.of(3)[1].depth, log.of(4).len()),
+            (2, 0.03, 1)
+        );
+        assert_eq!(log.with(1).count(), 2);
+        // Awake again, it has no contacts until the next step finds them.
+        log.set_sleeping(&SleepMask::default());
+        assert_eq!(keys(&log), [(2, 1), (3, 0), (3, 1), (4, 0)]);
+        log.begin_substep(0);
+        log.end_substep(&[], |t| t);
+        assert_eq!(log.all().len(), 0);
     }
 }

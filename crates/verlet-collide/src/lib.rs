@@ -73,7 +73,7 @@ pub mod shape;
 /// verlet's own.
 pub use parry2d as parry;
 
-pub use contact::Contact;
+pub use contact::{Contact, Contacts};
 pub use error::CollideError;
 pub use material::Material;
 pub use plane::{Plane, Planes};

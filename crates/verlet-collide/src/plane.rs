@@ -16,7 +16,7 @@ use verlet_core::{
     math::{is_finite, try_normalize},
 };
 
-use crate::contact::{Contact, ContactLog, Sliding, Touch};
+use crate::contact::{Contact, ContactLog, Contacts, Sliding, Touch};
 use crate::error::{CollideError, first_non_finite};
 use crate::material::Material;
 use crate::{DEFAULT_MARGIN, check_distance};
@@ -171,8 +171,8 @@ impl Planes {
 
     /// The points that touched a plane during the last step, one entry per point and
     /// plane (its deepest), sorted by point then plane. [`Contact::collider`] is the plane's
-    /// index.
-    pub fn contacts(&self) -> &[Contact] {
+    /// index. A sleeping point keeps the contacts it had when it fell asleep.
+    pub fn contacts(&self) -> Contacts<'_> {
         self.log.all()
     }
 
@@ -213,10 +213,11 @@ impl Stage for Planes {
     /// when they fell asleep ([`Planes::contacts`]); edits of the planes wake every body.
     fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
         self.asleep.set(sleeping);
+        self.log.set_sleeping(&self.asleep);
     }
 
     fn begin_substep(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
-        self.log.begin_substep(ctx.substep, &self.asleep);
+        self.log.begin_substep(ctx.substep);
         self.touches.clear();
         self.sliding.resize(points.len());
         for run in self.asleep.awake(points.len()) {

@@ -83,7 +83,7 @@ use verlet_core::{
     CoreError, Phase, PointSlices, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
 };
 
-use crate::contact::{Contact, ContactLog, Sliding, TOUCH_SLOP, Touch};
+use crate::contact::{Contact, ContactLog, Contacts, Sliding, TOUCH_SLOP, Touch};
 use crate::error::{CollideError, first_non_finite};
 use crate::material::Material;
 use crate::{DEFAULT_MARGIN, check_distance};
@@ -644,8 +644,9 @@ impl Colliders {
     }
 
     /// The points that touched a collider during the last step, one entry per point and
-    /// collider (its deepest), sorted by point then collider.
-    pub fn contacts(&self) -> &[Contact] {
+    /// collider (its deepest), sorted by point then collider. A sleeping point keeps the
+    /// contacts it had when it fell asleep.
+    pub fn contacts(&self) -> Contacts<'_> {
         self.log.all()
     }
 
@@ -737,6 +738,7 @@ impl Stage for Colliders {
     /// colliders wake every body.
     fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
         self.asleep.set(sleeping);
+        self.log.set_sleeping(&self.asleep);
     }
 
     /// Whether a kinematic collider has a velocity.
@@ -755,7 +757,7 @@ impl Stage for Colliders {
     }
 
     fn begin_substep(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
-        self.log.begin_substep(ctx.substep, &self.asleep);
+        self.log.begin_substep(ctx.substep);
         if self.stale {
             self.rebuild();
         }
