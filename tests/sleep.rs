@@ -323,3 +323,107 @@ fn a_user_stage_that_says_what_it_ties_lets_its_points_sleep_apart() {
     assert!(!asleep(&w, swaying.clone()));
     assert_eq!(w.islands(), 2);
 }
+
+#[test]
+fn every_solver_leaves_a_sleeping_rope_alone_and_its_neighbour_as_if_alone() {
+    for (solver, projection) in [
+        (LinkSolver::GaussSeidel, Projection::Xpbd),
+        (LinkSolver::Direct, Projection::Shake),
+        (LinkSolver::Coloured, Projection::Pbd),
+    ] {
+        let world = |ropes: &[f32]| {
+            let mut w = World::new(WorldConfig {
+                damping: Damping::from_rate(2.0).unwrap(),
+                sleep: Some(Sleep::default()),
+                ..Default::default()
+            })
+            .unwrap();
+            let links = w.add_stage(DistanceConstraints::new(projection)).unwrap();
+            w.edit_stage(links, |d, _| d.set_solver(solver)).unwrap();
+            // Ropes hanging straight down from pins, every link at rest length.
+            let points: Vec<Range<usize>> = ropes
+                .iter()
+                .map(|&x| {
+                    let spec = RopeSpec::new(vec2(x, 2.0), vec2(x, 1.0), 12);
+                    scene::rope(&mut w, links, &spec).unwrap().points
+                })
+                .collect();
+            (w, points)
+        };
+        let (mut both, ropes) = world(&[0.0, 1.0]);
+        let (mut alone, single) = world(&[1.0]);
+        let (resting, swaying, lone) = (ropes[0].clone(), ropes[1].clone(), single[0].clone());
+        let (mut slept, mut still) = (0, None);
+        for step in 0..400 {
+            both.apply_force(swaying.end - 1, sway(step)).unwrap();
+            alone.apply_force(lone.end - 1, sway(step)).unwrap();
+            both.step(DT).unwrap();
+            alone.step(DT).unwrap();
+            assert_eq!(
+                positions(&both, swaying.clone()),
+                positions(&alone, lone.clone()),
+                "{solver:?}, step {step}"
+            );
+            if asleep(&both, resting.clone()) {
+                slept += 1;
+                let now = positions(&both, resting.clone());
+                assert_eq!(*still.get_or_insert_with(|| now.clone()), now, "{solver:?}");
+            }
+        }
+        assert!(
+            slept > 300,
+            "{solver:?}: the resting rope slept {slept} steps of 400"
+        );
+        assert!(!asleep(&both, swaying.clone()));
+    }
+}
+
+#[test]
+fn a_rejected_edit_or_call_wakes_nothing_and_new_settings_wake_everything() {
+    let (mut w, l) = sleepy_world();
+    let a = blob_at(&mut w, &l, 0.0);
+    let b = blob_at(&mut w, &l, 2.0);
+    assert!((0..1200).any(|_| {
+        w.step(DT).unwrap();
+        w.is_asleep()
+    }));
+    let still = positions(&w, a.start..b.end);
+    // A link from a point to itself is refused, and the edit with it.
+    let refused = w.edit_stage(l.links, |d, p| d.add(p, a.start, a.start, Link::rigid()));
+    assert!(refused.is_err());
+    assert!(w.set_position(usize::MAX, vec2(0.0, 0.0)).is_err());
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+    }
+    assert!(w.is_asleep());
+    assert_eq!(positions(&w, a.start..b.end), still);
+
+    // A point moved by hand wakes its body; the other sleeps on, and the moved one stays
+    // where it was put until it falls back.
+    let top = b.start + 6;
+    let raised = w.points().position(top).unwrap() + vec2(0.0, 0.01);
+    w.set_position(top, raised).unwrap();
+    assert!(asleep(&w, a.clone()) && !asleep(&w, b.clone()));
+    w.step(DT).unwrap();
+    assert_eq!(positions(&w, a.clone()), still[..a.len()]);
+
+    // Sleeping turned off wakes every body, and the stages solve them all again.
+    w.set_config(WorldConfig {
+        sleep: None,
+        ..*w.config()
+    })
+    .unwrap();
+    assert_eq!(w.sleeping_points(), 0);
+    w.apply_impulse(a.start + 6, vec2(0.0, 0.02)).unwrap();
+    w.step(DT).unwrap();
+    assert_ne!(positions(&w, a.clone()), still[..a.len()]);
+    let area = w.stage(l.areas).unwrap();
+    let (ring, target) = (
+        area.area(w.points(), 0).unwrap(),
+        area.target_area(0).unwrap(),
+    );
+    assert!(
+        (ring - target).abs() < 0.01 * target,
+        "{ring} against {target}"
+    );
+}
