@@ -427,3 +427,49 @@ fn a_rejected_edit_or_call_wakes_nothing_and_new_settings_wake_everything() {
         "{ring} against {target}"
     );
 }
+
+#[test]
+fn an_ik_chain_whose_points_sleep_is_not_solved_and_is_tied_together() {
+    use verlet::ik::{ChainSpec, IkChains};
+    use verlet::island::{Couplings, Sleeping};
+    use verlet::{PointStorage, Points, integrate};
+
+    // Two bent arms of four segments, each reaching for a point it does not yet touch.
+    let mut points = Points::new();
+    let mut ik = IkChains::new();
+    let mut arms = Vec::new();
+    for x in [0.0, 3.0] {
+        let pts: Vec<Point> = (0..5)
+            .map(|k| {
+                let p = Point::new(vec2(x + 0.25 * k as f32, 0.05 * (k * k) as f32));
+                if k == 0 { p.pinned() } else { p }
+            })
+            .collect();
+        let arm = points.add_all(&pts).unwrap();
+        ik.add_chain(&points, arm.clone(), &ChainSpec::new(vec2(x + 0.3, 0.6)))
+            .unwrap();
+        arms.push(arm);
+    }
+    // Each chain ties its own points and no others.
+    let mut c = Couplings::new(points.len());
+    assert!(ik.couple(&mut c));
+    assert!(c.joined(arms[0].start, arms[0].end - 1) && c.joined(arms[1].start, arms[1].end - 1));
+    assert!(!c.joined(arms[0].start, arms[1].start));
+
+    // The first arm sleeps: a solve moves the second and leaves the first exactly put.
+    let flags: Vec<bool> = (0..points.len()).map(|i| arms[0].contains(&i)).collect();
+    ik.set_sleeping(&Sleeping::new(&flags));
+    let before: Vec<Vec2> = points.positions().collect();
+    let h = 1.0 / 60.0;
+    let ctx = StepContext::new(h, 1, 1, Vec2::zeros());
+    integrate::predict(&mut points, h, h, Vec2::zeros(), Damping::NONE);
+    let mut view = verlet::PointsMut::from_slices(points.slices_mut());
+    ik.solve(&mut view, &ctx);
+    let moved = |i: usize| (view.position(i) - before[i]).norm();
+    assert!(arms[0].clone().all(|i| moved(i) == 0.0));
+    assert!(moved(arms[1].end - 1) > 0.1, "the awake arm reaches");
+    // Awake again, it is solved too.
+    ik.set_sleeping(&Sleeping::none());
+    ik.solve(&mut view, &ctx);
+    assert!(view.position(arms[0].end - 1) != before[arms[0].end - 1]);
+}
