@@ -128,9 +128,9 @@ pub struct AreaConstraints {
     chords: Vec<(Vec2, Vec2)>,
     /// Scratch for one polygon's points relative to its first, reused every call.
     rel: Vec<Vec2>,
-    /// Per polygon, while some points sleep: whether its points do ([`Stage::set_sleeping`]).
-    /// Empty while every point is awake.
-    asleep: Vec<bool>,
+    /// While some points sleep: the polygons whose points do not, in order
+    /// ([`Stage::set_sleeping`]). `None` while every point is awake.
+    awake: Option<Vec<u32>>,
 }
 
 impl AreaConstraints {
@@ -216,7 +216,12 @@ impl AreaConstraints {
                 self.stiffness.push(stiffness);
                 self.compliance.push(compliance);
                 self.lambda.push(0.0);
-                Ok(self.target.len() - 1)
+                let k = self.target.len() - 1;
+                if let Some(awake) = &mut self.awake {
+                    // Solved until the world says its points sleep.
+                    awake.push(k as u32);
+                }
+                Ok(k)
             }
             Err(e) => {
                 self.indices.truncate(first);
@@ -227,7 +232,7 @@ impl AreaConstraints {
 
     /// Removes every polygon from index `len` on, to undo a partly built body.
     pub fn truncate(&mut self, len: usize) {
-        self.asleep.clear();
+        self.awake = None;
         if len < self.len() {
             self.indices.truncate(self.start[len] as usize);
             self.start.truncate(len + 1);
@@ -297,10 +302,16 @@ impl AreaConstraints {
             .then(|| shoelace(poly, &s))
     }
 
-    /// Whether polygon `k` sleeps.
+    /// How many polygons are solved: the awake ones.
     #[inline]
-    fn is_asleep(&self, k: usize) -> bool {
-        self.asleep.get(k).copied().unwrap_or(false)
+    fn awake_count(&self) -> usize {
+        self.awake.as_ref().map_or(self.len(), Vec::len)
+    }
+
+    /// The `j`th of the polygons solved.
+    #[inline]
+    fn awake_polygon(&self, j: usize) -> usize {
+        self.awake.as_ref().map_or(j, |a| a[j] as usize)
     }
 
     /// The 2D pressure polygon `k` pushed outward with over the last substep, in N/m.
@@ -353,35 +364,26 @@ impl Stage for AreaConstraints {
 
     /// A polygon whose points sleep is skipped, and keeps reporting the pressure it held.
     fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
-        self.asleep.clear();
-        if sleeping.any() {
+        self.awake = sleeping.any().then(|| {
             // A polygon's points are all on one island: its first tells.
             let first = |k: usize| self.indices[self.start[k] as usize] as usize;
-            let asleep = (0..self.len()).map(|k| sleeping.point(first(k)));
-            self.asleep = asleep.collect();
-        }
+            let awake = (0..self.len()).filter(|&k| !sleeping.point(first(k)));
+            awake.map(|k| k as u32).collect()
+        });
     }
 
     fn begin_substep(&mut self, _: &mut PointsMut<'_>, ctx: &StepContext) {
-        if self.asleep.is_empty() {
-            self.lambda.fill(0.0);
-        } else {
-            for (l, &asleep) in self.lambda.iter_mut().zip(&self.asleep) {
-                if !asleep {
-                    *l = 0.0;
-                }
-            }
-            self.lambda[self.asleep.len()..].fill(0.0);
+        match &self.awake {
+            None => self.lambda.fill(0.0),
+            Some(awake) => awake.iter().for_each(|&k| self.lambda[k as usize] = 0.0),
         }
         self.inv_dt2 = ctx.inv_dt2;
     }
 
     fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
         let shake = self.projection == Projection::Shake;
-        for k in 0..self.len() {
-            if self.is_asleep(k) {
-                continue;
-            }
+        for j in 0..self.awake_count() {
+            let k = self.awake_polygon(j);
             let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
             let m = poly.len();
             // Every point relative to the first (small numbers, exact far from the origin),
@@ -452,8 +454,8 @@ impl Stage for AreaConstraints {
     /// The largest `|area - target| / perimeter` over the set, in m: how far the boundary
     /// would have to move along its normal to close the gap.
     fn residual(&self, points: &PointsMut<'_>) -> Option<f32> {
-        let worst = (0..self.len())
-            .filter(|&k| !self.is_asleep(k))
+        let worst = (0..self.awake_count())
+            .map(|j| self.awake_polygon(j))
             .map(|k| {
                 let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
                 let (o, m) = (poly[0] as usize, poly.len());
