@@ -64,7 +64,7 @@ impl Couplings {
         if a >= self.len() || b >= self.len() {
             return;
         }
-        let (ra, rb) = (self.root(a), self.root(b));
+        let (ra, rb) = (self.find(a), self.find(b));
         if ra == rb {
             return;
         }
@@ -96,12 +96,17 @@ impl Couplings {
 
     /// Whether points `a` and `b` are on one island (false for an index out of range).
     pub fn joined(&mut self, a: usize, b: usize) -> bool {
-        a < self.len() && b < self.len() && self.root(a) == self.root(b)
+        a < self.len() && b < self.len() && self.find(a) == self.find(b)
     }
 
     /// The representative point of `i`'s island, the same for every point of it until the
-    /// next [`join`](Self::join). Panics if `i` is out of range.
-    pub fn root(&mut self, i: usize) -> usize {
+    /// next [`join`](Self::join); `None` for an index out of range.
+    pub fn root(&mut self, i: usize) -> Option<usize> {
+        (i < self.len()).then(|| self.find(i))
+    }
+
+    /// [`root`](Self::root) of a point in range.
+    fn find(&mut self, i: usize) -> usize {
         let mut i = i;
         while self.parent[i] as usize != i {
             // Path halving: every other point on the way up now skips its parent.
@@ -226,7 +231,8 @@ mod tests {
         assert!(c.joined(5, 6) && !c.joined(4, 5) && !c.joined(0, 7));
         assert!(!c.joined(0, 9));
         let r = c.root(0);
-        assert!((0..4).all(|i| c.root(i) == r));
+        assert!(r.is_some() && (0..4).all(|i| c.root(i) == r));
+        assert_eq!(c.root(8), None);
         c.join_everything();
         assert!((0..8).all(|i| c.joined(i, 7)));
     }

@@ -186,7 +186,8 @@ pub trait Stage: Any + Send {
     /// does no work at all. A stage that touches points one at a time, such as a contact
     /// stage against fixed geometry, joins nothing and returns `true`.
     ///
-    /// Called after the stage was added or edited, and after points were added.
+    /// Called, while sleeping is on, after the stage was added or edited and after points
+    /// were added.
     fn couple(&self, couplings: &mut Couplings) -> bool {
         let _ = couplings;
         false

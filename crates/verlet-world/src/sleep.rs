@@ -126,8 +126,8 @@ impl Islands {
     /// Builds the islands of `points` points from the couplings `couple` reports.
     ///
     /// An island with exactly the points of an island before keeps its clock and its
-    /// sleep; every other island starts awake. The scratch and the tables are reused, so
-    /// building again after a small edit allocates only when the scene grew.
+    /// sleep; every other island starts awake. Building allocates its tables anew: it runs
+    /// only after points were added or stages added or edited, never in a steady step.
     pub fn build(&mut self, points: usize, couple: impl FnOnce(&mut Couplings)) {
         self.stale = false;
         self.couplings.reset(points);
@@ -141,7 +141,10 @@ impl Islands {
         let mut of = Vec::with_capacity(points);
         let mut islands = 0u32;
         for i in 0..points {
-            let r = self.couplings.root(i);
+            let r = self
+                .couplings
+                .root(i)
+                .expect("every point is in the couplings");
             if self.label[r] == u32::MAX {
                 self.label[r] = islands;
                 islands += 1;
@@ -266,18 +269,20 @@ impl Islands {
                 continue;
             }
             let runs = &self.runs[self.run_start[k] as usize..self.run_start[k + 1] as usize];
-            // A count rather than a search, so that the loop vectorises.
-            let moving: usize = runs
+            // A count rather than a search, so that the loop vectorises; a speed that is
+            // not a number is not still.
+            let still: usize = runs
                 .iter()
                 .map(|&(a, b)| {
                     let (a, b) = (a as usize, b as usize);
                     s.vx[a..b]
                         .iter()
                         .zip(&s.vy[a..b])
-                        .map(|(&x, &y)| usize::from(x * x + y * y > limit))
+                        .map(|(&x, &y)| usize::from(x * x + y * y <= limit))
                         .sum::<usize>()
                 })
                 .sum();
+            let moving = self.size[k] as usize - still;
             if moving > 0 {
                 self.still_for[k] = 0.0;
                 continue;
