@@ -3,9 +3,8 @@
 //!
 //! Each blob is an island of its own. It falls asleep once all its points have been still
 //! for half a second, and from then on costs nothing: the step time falls as the pile
-//! settles. Setting the wall off is an edit of its stage, which wakes every blob; those
-//! it has not reached fall asleep again half a second later. From then on the wall, a
-//! kinematic collider with a velocity, wakes each blob it reaches and pushes it along.
+//! settles. The wall, a kinematic collider set off with a velocity, wakes each blob it
+//! reaches and pushes it along, and no other.
 //!
 //! Prints, every half second: how many blobs sleep, how many points, and the mean time of
 //! the half second's steps.

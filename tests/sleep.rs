@@ -52,6 +52,23 @@ fn asleep(w: &World, points: Range<usize>) -> bool {
         .all(|i| w.is_point_asleep(i) == Some(true))
 }
 
+/// Steps until every body sleeps; the steps it took, if within 20 s.
+fn settle(w: &mut World) -> Option<usize> {
+    (0..1200).find(|_| {
+        w.step(DT).unwrap();
+        w.is_asleep()
+    })
+}
+
+/// Two blobs at rest on the ground, both asleep.
+fn two_asleep() -> (World, Layers, Range<usize>, Range<usize>) {
+    let (mut w, l) = sleepy_world();
+    let a = blob_at(&mut w, &l, 0.0);
+    let b = blob_at(&mut w, &l, 2.0);
+    assert!(settle(&mut w).is_some(), "both blobs come to rest");
+    (w, l, a, b)
+}
+
 #[test]
 fn a_body_at_rest_sleeps_while_its_neighbour_moves_and_costs_it_no_bit() {
     let (mut both, l) = sleepy_world();
@@ -115,14 +132,7 @@ fn a_body_at_rest_sleeps_while_its_neighbour_moves_and_costs_it_no_bit() {
 
 #[test]
 fn a_push_wakes_its_own_body_and_no_other() {
-    let (mut w, l) = sleepy_world();
-    let a = blob_at(&mut w, &l, 0.0);
-    let b = blob_at(&mut w, &l, 2.0);
-    let took = (0..1200).find(|_| {
-        w.step(DT).unwrap();
-        w.is_asleep()
-    });
-    assert!(took.is_some(), "both blobs come to rest");
+    let (mut w, _, a, b) = two_asleep();
     assert!(asleep(&w, a.clone()) && asleep(&w, b.clone()));
     w.step(DT).unwrap();
     assert_eq!(w.stats().iterations_run, 0, "a world asleep does no work");
@@ -150,11 +160,7 @@ fn a_push_wakes_its_own_body_and_no_other() {
     // A force wakes a body just as well, and so does asking.
     w.apply_force(b.start, vec2(0.0, 0.0)).unwrap();
     assert!(!asleep(&w, b.clone()));
-    let took = (0..1200).find(|_| {
-        w.step(DT).unwrap();
-        w.is_asleep()
-    });
-    assert!(took.is_some(), "both come to rest again");
+    assert!(settle(&mut w).is_some(), "both come to rest again");
     w.wake_point(b.start + 2).unwrap();
     assert!(asleep(&w, a.clone()) && !asleep(&w, b.clone()));
     w.wake();
@@ -273,10 +279,7 @@ fn a_stage_that_cannot_say_what_it_ties_makes_the_world_one_island() {
 fn points_added_to_a_sleeping_world_start_awake_on_islands_of_their_own() {
     let (mut w, l) = sleepy_world();
     let blob = blob_at(&mut w, &l, 0.0);
-    assert!((0..1200).any(|_| {
-        w.step(DT).unwrap();
-        w.is_asleep()
-    }));
+    assert!(settle(&mut w).is_some());
     let still = positions(&w, blob.clone());
     let ball = w.add_point(Point::new(vec2(3.0, 1.0))).unwrap();
     assert!(!w.is_asleep());
@@ -380,13 +383,7 @@ fn every_solver_leaves_a_sleeping_rope_alone_and_its_neighbour_as_if_alone() {
 
 #[test]
 fn a_rejected_edit_or_call_wakes_nothing_and_new_settings_wake_everything() {
-    let (mut w, l) = sleepy_world();
-    let a = blob_at(&mut w, &l, 0.0);
-    let b = blob_at(&mut w, &l, 2.0);
-    assert!((0..1200).any(|_| {
-        w.step(DT).unwrap();
-        w.is_asleep()
-    }));
+    let (mut w, l, a, b) = two_asleep();
     let still = positions(&w, a.start..b.end);
     // A link from a point to itself is refused, and the edit with it.
     let refused = w.edit_stage(l.links, |d, p| d.add(p, a.start, a.start, Link::rigid()));
@@ -472,4 +469,58 @@ fn an_ik_chain_whose_points_sleep_is_not_solved_and_is_tied_together() {
     ik.set_sleeping(&Sleeping::none());
     ik.solve(&mut view, &ctx);
     assert!(view.position(arms[0].end - 1) != before[arms[0].end - 1]);
+}
+
+#[test]
+fn an_edit_wakes_only_the_bodies_it_concerns() {
+    let (mut w, l, a, b) = two_asleep();
+    let b_still = positions(&w, b.clone());
+    // Which links are blob a's: those whose ends are its points.
+    let links = w.stage(l.links).unwrap();
+    let a_link = (0..links.len())
+        .find(|&k| a.contains(&links.points(k).unwrap().0))
+        .unwrap();
+    let rest = links.rest_length(a_link).unwrap();
+
+    // A muscle: one of a's links shortened a little every frame. It wakes a, and b sleeps
+    // on, untouched, however many frames it goes on.
+    for frame in 0..120 {
+        let shorter = rest * (1.0 - 0.001 * frame as f32);
+        w.edit_stage(l.links, |d, _| d.set_rest_length(a_link, shorter))
+            .unwrap();
+        w.step(DT).unwrap();
+        assert!(
+            !asleep(&w, a.clone()) && asleep(&w, b.clone()),
+            "frame {frame}"
+        );
+    }
+    assert_eq!(positions(&w, b.clone()), b_still);
+    let shorter = rest * (1.0 - 0.001 * 119.0);
+    let now = w
+        .stage(l.links)
+        .unwrap()
+        .length(w.points(), a_link)
+        .unwrap();
+    assert!(
+        (now - shorter).abs() < 0.05 * rest,
+        "the muscle pulls: {now} for {shorter}"
+    );
+
+    // Inflating b wakes b, and it grows; a blob's area edit is its own.
+    let target = w.stage(l.areas).unwrap().target_area(1).unwrap();
+    w.edit_stage(l.areas, |s, _| s.set_target_area(1, 1.3 * target))
+        .unwrap();
+    assert!(!asleep(&w, b.clone()));
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+    }
+    let grown = w.stage(l.areas).unwrap().area(w.points(), 1).unwrap();
+    assert!(grown > 1.2 * target, "{grown} against {target}");
+
+    // A new link between the two blobs ties them into one body.
+    let islands = w.islands();
+    w.edit_stage(l.links, |d, p| d.add(p, a.start, b.start, Link::default()))
+        .unwrap();
+    w.step(DT).unwrap();
+    assert_eq!(w.islands(), islands - 1);
 }

@@ -77,7 +77,7 @@ use parry2d::bounding_volume::{Aabb, BoundingVolume};
 use parry2d::partitioning::{Bvh, BvhBuildStrategy, TraversalAction};
 use parry2d::query::Ray;
 use parry2d::shape::{ShapeType, SharedShape};
-use verlet_core::island::{Couplings, SleepMask, Sleeping};
+use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
 use verlet_core::math::{Isometry2, Point2, is_finite, perp, try_normalize};
 use verlet_core::{
     CoreError, Phase, PointSlices, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
@@ -466,6 +466,9 @@ pub struct Colliders {
     /// Sleeping points a kinematic collider reached since the world last asked
     /// ([`Stage::take_disturbed`]).
     disturbed: Vec<u32>,
+    /// Whether an edit since the world last asked moved or changed a collider, which may
+    /// now touch any point ([`Stage::take_edit`]).
+    edits: EditLog,
 }
 
 impl Default for Colliders {
@@ -484,6 +487,7 @@ impl Default for Colliders {
             log: ContactLog::default(),
             asleep: SleepMask::default(),
             disturbed: Vec::new(),
+            edits: EditLog::default(),
         }
     }
 }
@@ -532,6 +536,7 @@ impl Colliders {
 
     /// Adds a collider (validated when it was made) and returns its index.
     pub fn add(&mut self, collider: Collider) -> usize {
+        self.edits.everything();
         let k = self.colliders.len();
         let moving = matches!(collider.motion, Motion::Kinematic { .. });
         let mut push = |shape: &SharedShape, offset: Isometry2| {
@@ -598,6 +603,7 @@ impl Colliders {
     pub fn set_pose(&mut self, k: usize, pose: Isometry2) -> Result<(), CollideError> {
         let k = self.index(k)?;
         check_pose(&pose)?;
+        self.edits.everything();
         self.colliders[k].pose = pose;
         for part in &mut self.parts {
             if part.collider as usize == k {
@@ -617,7 +623,8 @@ impl Colliders {
 
     /// Sets the velocity of kinematic collider `k`: `linear` in m/s, `angular` in rad/s
     /// about its origin. Rejected, with nothing changed, for an unknown or static collider
-    /// or a non-finite velocity.
+    /// or a non-finite velocity. In a world whose bodies sleep apart this wakes none of
+    /// them: the collider wakes those it reaches as it moves.
     pub fn set_velocity(
         &mut self,
         k: usize,
@@ -640,6 +647,7 @@ impl Colliders {
     pub fn set_material(&mut self, k: usize, material: Material) -> Result<(), CollideError> {
         let k = self.index(k)?;
         self.colliders[k].material = material;
+        self.edits.everything();
         Ok(())
     }
 
@@ -739,6 +747,12 @@ impl Stage for Colliders {
     fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
         self.asleep.set(sleeping);
         self.log.set_sleeping(&self.asleep);
+    }
+
+    /// A new velocity wakes nothing (the collider wakes what it reaches); anything else
+    /// may have put a collider anywhere, and wakes every body.
+    fn take_edit(&mut self, wake: &mut dyn FnMut(usize)) -> Edit {
+        self.edits.take(wake)
     }
 
     /// Whether a kinematic collider has a velocity.

@@ -24,7 +24,7 @@
 
 use std::ops::Range;
 
-use verlet_core::island::{Couplings, Sleeping};
+use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
 use verlet_core::math::solve_tridiagonal;
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
@@ -169,6 +169,8 @@ pub struct DistanceConstraints {
     /// While some of the points sleep: the links between awake points, which the set
     /// solves instead of all of them ([`Stage::set_sleeping`]).
     awake: Option<Box<AwakeLinks>>,
+    /// What the edits since the world last asked touched ([`Stage::take_edit`]).
+    edits: EditLog,
 }
 
 /// The awake part of a set whose other points sleep.
@@ -214,6 +216,7 @@ impl DistanceConstraints {
     /// Switches the projection for every constraint of the set.
     pub fn set_projection(&mut self, projection: Projection) {
         self.fold_awake();
+        self.edits.everything();
         self.projection = projection;
     }
 
@@ -249,6 +252,7 @@ impl DistanceConstraints {
             self.trees_dirty = true;
         }
         self.fold_awake();
+        self.edits.couple([a, b]);
         self.push(ia, ib, rest, stiffness, compliance);
         Ok(self.a.len() - 1)
     }
@@ -284,6 +288,9 @@ impl DistanceConstraints {
     /// Removes every constraint from index `len` on, to undo a partly built body.
     pub fn truncate(&mut self, len: usize) {
         self.fold_awake();
+        let removed = len.min(self.len())..self.len();
+        let ends = removed.flat_map(|k| [self.a[k] as usize, self.b[k] as usize]);
+        self.edits.couple(ends);
         for v in [
             &mut self.rest,
             &mut self.stiffness,
@@ -328,6 +335,7 @@ impl DistanceConstraints {
             self.trees = TreeLayout::default();
         }
         self.fold_awake();
+        self.edits.everything();
         if solver != Solver::Coloured {
             self.colours = ColourLayout::default();
         }
@@ -361,9 +369,9 @@ impl DistanceConstraints {
     pub fn set_rest_length(&mut self, k: usize, rest: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
         let value = check_rest(rest)?;
-        self.fold_awake();
         self.rest[k] = value;
         self.set_coloured(k, Param::Rest, value);
+        self.edited(k, |links, j| links.set_rest_length(j, value));
         Ok(())
     }
 
@@ -371,9 +379,9 @@ impl DistanceConstraints {
     pub fn set_compliance(&mut self, k: usize, compliance: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
         let value = check_compliance(compliance)?;
-        self.fold_awake();
         self.compliance[k] = value;
         self.set_coloured(k, Param::Compliance, value);
+        self.edited(k, |links, j| links.set_compliance(j, value));
         Ok(())
     }
 
@@ -381,9 +389,9 @@ impl DistanceConstraints {
     pub fn set_stiffness(&mut self, k: usize, stiffness: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
         let value = check_stiffness(stiffness)?;
-        self.fold_awake();
         self.stiffness[k] = value;
         self.set_coloured(k, Param::Stiffness, value);
+        self.edited(k, |links, j| links.set_stiffness(j, value));
         Ok(())
     }
 
@@ -419,6 +427,22 @@ impl DistanceConstraints {
         match self.coloured_slot(k) {
             Some(s) => self.colours.lambda[s] = lambda,
             None => self.lambda[k] = lambda,
+        }
+    }
+
+    /// After a parameter of link `k` changed: records its ends for the world, and passes
+    /// the change on to the awake set (`apply`, with the link's index there) if the link is
+    /// in it. A sleeping link's ends wake, and the awake set is built again then.
+    fn edited(
+        &mut self,
+        k: usize,
+        apply: impl FnOnce(&mut DistanceConstraints, usize) -> Result<(), ConstraintError>,
+    ) {
+        self.edits.touch([self.a[k] as usize, self.b[k] as usize]);
+        if let Some(awake) = &mut self.awake
+            && let Some(&j) = awake.index.get(k).filter(|&&j| j != u32::MAX)
+        {
+            apply(&mut awake.links, j as usize).expect("the value was checked");
         }
     }
 
@@ -482,8 +506,10 @@ impl DistanceConstraints {
     /// multipliers for rigid links (XPBD needs them only for compliant ones): on a cloth
     /// that is a quarter of the memory it streams per projection.
     pub fn set_forces(&mut self, on: bool) {
-        self.fold_awake();
         self.forces = on;
+        if let Some(awake) = &mut self.awake {
+            awake.links.forces = on;
+        }
     }
 
     /// Passes a parameter edit to the coloured layout: in place when it is current, so an
@@ -927,6 +953,10 @@ impl Stage for DistanceConstraints {
     fn validate(&self, point_count: usize) -> Result<(), CoreError> {
         let all = self.a.iter().chain(&self.b).map(|&i| i as usize);
         verlet_core::check_indices("distance constraints", all, point_count)
+    }
+
+    fn take_edit(&mut self, wake: &mut dyn FnMut(usize)) -> Edit {
+        self.edits.take(wake)
     }
 
     fn couple(&self, couplings: &mut Couplings) -> bool {

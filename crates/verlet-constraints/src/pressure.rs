@@ -22,7 +22,7 @@
 //! `|A| - A_target` with gradient `sign(A) dA/dp_i`. A flat polygon (zero area) opens
 //! counter-clockwise.
 
-use verlet_core::island::{Couplings, Sleeping};
+use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::Projection;
@@ -131,6 +131,8 @@ pub struct AreaConstraints {
     /// While some points sleep: the polygons whose points do not, in order
     /// ([`Stage::set_sleeping`]). `None` while every point is awake.
     awake: Option<Vec<u32>>,
+    /// What the edits since the world last asked touched ([`Stage::take_edit`]).
+    edits: EditLog,
 }
 
 impl AreaConstraints {
@@ -161,6 +163,7 @@ impl AreaConstraints {
     /// Switches the projection for every polygon of the set.
     pub fn set_projection(&mut self, projection: Projection) {
         self.projection = projection;
+        self.edits.everything();
     }
 
     /// Adds a closed polygon over `polygon` (point indices, counter-clockwise) and returns
@@ -217,6 +220,8 @@ impl AreaConstraints {
                 self.compliance.push(compliance);
                 self.lambda.push(0.0);
                 let k = self.target.len() - 1;
+                let polygon = &self.indices[self.start[k] as usize..];
+                self.edits.couple(polygon.iter().map(|&i| i as usize));
                 if let Some(awake) = &mut self.awake {
                     // Solved until the world says its points sleep.
                     awake.push(k as u32);
@@ -234,6 +239,8 @@ impl AreaConstraints {
     pub fn truncate(&mut self, len: usize) {
         self.awake = None;
         if len < self.len() {
+            let removed = &self.indices[self.start[len] as usize..];
+            self.edits.couple(removed.iter().map(|&i| i as usize));
             self.indices.truncate(self.start[len] as usize);
             self.start.truncate(len + 1);
             for v in [
@@ -275,6 +282,7 @@ impl AreaConstraints {
     pub fn set_target_area(&mut self, k: usize, target: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
         self.target[k] = check_area(target)?;
+        self.edited(k);
         Ok(())
     }
 
@@ -282,6 +290,7 @@ impl AreaConstraints {
     pub fn set_compliance(&mut self, k: usize, compliance: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
         self.compliance[k] = check_compliance(compliance)?;
+        self.edited(k);
         Ok(())
     }
 
@@ -289,6 +298,7 @@ impl AreaConstraints {
     pub fn set_stiffness(&mut self, k: usize, stiffness: f32) -> Result<(), ConstraintError> {
         self.check(k)?;
         self.stiffness[k] = check_stiffness(stiffness)?;
+        self.edited(k);
         Ok(())
     }
 
@@ -300,6 +310,12 @@ impl AreaConstraints {
         poly.iter()
             .all(|&i| (i as usize) < s.len())
             .then(|| shoelace(poly, &s))
+    }
+
+    /// Records for the world that polygon `k`'s parameters changed.
+    fn edited(&mut self, k: usize) {
+        let polygon = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
+        self.edits.touch(polygon.iter().map(|&i| i as usize));
     }
 
     /// How many polygons are solved: the awake ones.
@@ -352,6 +368,10 @@ impl Stage for AreaConstraints {
             self.indices.iter().map(|&i| i as usize),
             point_count,
         )
+    }
+
+    fn take_edit(&mut self, wake: &mut dyn FnMut(usize)) -> Edit {
+        self.edits.take(wake)
     }
 
     fn couple(&self, couplings: &mut Couplings) -> bool {

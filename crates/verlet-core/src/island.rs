@@ -215,6 +215,95 @@ impl SleepMask {
     }
 }
 
+/// What an edit of a stage changed, as the stage reports it to a world whose bodies sleep
+/// apart ([`Stage::take_edit`](crate::Stage::take_edit)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Edit {
+    /// Parameters of constraints among the reported points changed: those points' bodies
+    /// wake, and no other.
+    Points,
+    /// Constraints among the reported points were added or removed: the world finds its
+    /// bodies again, and the reported points' bodies wake.
+    Couplings,
+    /// Anything else, or the stage cannot say: every body wakes.
+    Everything,
+}
+
+/// A stage's record of what its edits touched, until the world asks
+/// ([`Stage::take_edit`](crate::Stage::take_edit)). It holds up to [`EditLog::CAPACITY`]
+/// points inline, so recording allocates nothing; an edit that touches more is recorded as
+/// [`Edit::Everything`], as is any edit of a stage used without a world to ask.
+#[derive(Debug, Clone)]
+pub struct EditLog {
+    points: [u32; EditLog::CAPACITY],
+    len: usize,
+    couplings: bool,
+    everything: bool,
+}
+
+impl Default for EditLog {
+    fn default() -> Self {
+        EditLog {
+            points: [0; EditLog::CAPACITY],
+            len: 0,
+            couplings: false,
+            everything: false,
+        }
+    }
+}
+
+impl EditLog {
+    /// The most points the log records before it says everything changed.
+    pub const CAPACITY: usize = 64;
+
+    /// Records an edit of parameters among `points`.
+    pub fn touch(&mut self, points: impl IntoIterator<Item = usize>) {
+        for p in points {
+            if self.everything {
+                return;
+            }
+            if self.len == Self::CAPACITY {
+                self.everything();
+                return;
+            }
+            self.points[self.len] = p as u32;
+            self.len += 1;
+        }
+    }
+
+    /// Records constraints added or removed among `points`.
+    pub fn couple(&mut self, points: impl IntoIterator<Item = usize>) {
+        self.couplings = true;
+        self.touch(points);
+    }
+
+    /// Records an edit that concerns every point.
+    pub fn everything(&mut self) {
+        self.everything = true;
+        self.len = 0;
+    }
+
+    /// Hands the recorded points to `wake` and says what changed, then starts afresh. With
+    /// nothing recorded: [`Edit::Points`], and no point.
+    pub fn take(&mut self, wake: &mut dyn FnMut(usize)) -> Edit {
+        let edit = if self.everything {
+            Edit::Everything
+        } else if self.couplings {
+            Edit::Couplings
+        } else {
+            Edit::Points
+        };
+        for &p in &self.points[..self.len] {
+            wake(p as usize);
+        }
+        *self = EditLog {
+            points: self.points,
+            ..Default::default()
+        };
+        edit
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -254,6 +343,29 @@ mod tests {
             d
         };
         assert!((0..n).all(|i| depth(&c, i) <= 16));
+    }
+
+    #[test]
+    fn the_edit_log_says_what_changed_and_overflows_to_everything() {
+        let mut log = EditLog::default();
+        let mut woken = Vec::new();
+        assert_eq!(log.take(&mut |i| woken.push(i)), Edit::Points);
+        assert!(woken.is_empty());
+        log.touch([3, 4]);
+        assert_eq!(log.take(&mut |i| woken.push(i)), Edit::Points);
+        log.couple([7]);
+        log.touch([9]);
+        assert_eq!(log.take(&mut |i| woken.push(i)), Edit::Couplings);
+        assert_eq!(woken, [3, 4, 7, 9]);
+        log.touch(0..EditLog::CAPACITY + 1);
+        woken.clear();
+        assert_eq!(log.take(&mut |i| woken.push(i)), Edit::Everything);
+        assert!(woken.is_empty());
+        assert_eq!(
+            log.take(&mut |i| woken.push(i)),
+            Edit::Points,
+            "taken, it starts afresh"
+        );
     }
 
     #[test]

@@ -12,7 +12,7 @@
 use std::any::Any;
 
 use crate::error::CoreError;
-use crate::island::{Couplings, Sleeping};
+use crate::island::{Couplings, Edit, Sleeping};
 use crate::math::Vec2;
 use crate::points::{PointSlices, PointsMut, VelocitiesMut};
 
@@ -209,6 +209,16 @@ pub trait Stage: Any + Send {
     /// The default, `false`, lets a world whose bodies all sleep skip its steps whole.
     fn keeps_moving(&self) -> bool {
         false
+    }
+
+    /// Says what the edits since the last call changed, handing the points they concern
+    /// to `wake`: the world calls this after each [`edit`](https://docs.rs/verlet-world)
+    /// of the stage, wakes those points' bodies, and finds the bodies again if couplings
+    /// changed ([`Edit`]). A muscle's rest length edited every frame then wakes only its
+    /// own body. The default, [`Edit::Everything`], wakes every body.
+    fn take_edit(&mut self, wake: &mut dyn FnMut(usize)) -> Edit {
+        let _ = wake;
+        Edit::Everything
     }
 
     /// Hands over the sleeping points the stage found disturbed since the last call:

@@ -20,7 +20,7 @@
 //! the outer point of each segment) was tried and rejected: it turns a sag at the root
 //! into a swing at the tip, and CCD under gravity wandered by centimetres with it.
 
-use verlet_core::island::{Couplings, SleepMask, Sleeping};
+use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
 use verlet_core::{
     CoreError, Phase, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2,
     math::{is_finite, signed_angle, try_normalize},
@@ -174,6 +174,8 @@ pub struct IkChains {
     scratch: Scratch,
     /// The points that sleep ([`Stage::set_sleeping`]): a chain whose root does is left alone.
     asleep: SleepMask,
+    /// What the edits since the world last asked touched ([`Stage::take_edit`]).
+    edits: EditLog,
 }
 
 /// Room for the longest chain, reused by every solve call.
@@ -206,6 +208,7 @@ impl IkChains {
             iterations: Vec::new(),
             scratch: Scratch::default(),
             asleep: SleepMask::default(),
+            edits: EditLog::default(),
         }
     }
 
@@ -279,6 +282,7 @@ impl IkChains {
             .extend(std::iter::repeat_n(spec.joint, count - 1));
         self.specs.push(*spec);
         self.iterations.push(0);
+        self.note(self.specs.len() - 1, true);
         if count > self.scratch.pose.len() {
             let s = &mut self.scratch;
             s.pose.resize(count, Vec2::zeros());
@@ -292,6 +296,9 @@ impl IkChains {
     /// Removes every chain from index `len` on, to undo a partly built body.
     pub fn truncate(&mut self, len: usize) {
         if len < self.len() {
+            for k in len..self.len() {
+                self.note(k, true);
+            }
             let end = self.start[len] as usize;
             self.indices.truncate(end);
             self.joints.truncate(end - len);
@@ -315,6 +322,27 @@ impl IkChains {
 
     fn chain_slice(&self, k: usize) -> &[u32] {
         &self.indices[self.start[k] as usize..self.start[k + 1] as usize]
+    }
+
+    /// Records for the world that chain `k` changed: its couplings too when `couples`.
+    fn note(&mut self, k: usize, couples: bool) {
+        let mut edits = std::mem::take(&mut self.edits);
+        if couples {
+            edits.couple(self.ties(k));
+        } else {
+            edits.touch(self.ties(k));
+        }
+        self.edits = edits;
+    }
+
+    /// The points chain `k` ties together: its own, and the point its root frame turns
+    /// with.
+    fn ties(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+        let frame = match self.specs[k].root_frame {
+            RootFrame::Point(p) => Some(p),
+            RootFrame::Fixed(_) => None,
+        };
+        self.chain_slice(k).iter().map(|&i| i as usize).chain(frame)
     }
 
     fn joint_range(&self, k: usize) -> std::ops::Range<usize> {
@@ -341,6 +369,7 @@ impl IkChains {
         check_target(target)?;
         self.check_chain(k)?;
         self.specs[k].target = target;
+        self.note(k, false);
         Ok(())
     }
 
@@ -348,6 +377,7 @@ impl IkChains {
     pub fn set_solver(&mut self, k: usize, solver: Solver) -> Result<(), IkError> {
         self.check_chain(k)?;
         self.specs[k].solver = solver;
+        self.note(k, false);
         Ok(())
     }
 
@@ -356,6 +386,7 @@ impl IkChains {
         check_blend(blend)?;
         self.check_chain(k)?;
         self.specs[k].blend = blend;
+        self.note(k, false);
         Ok(())
     }
 
@@ -375,10 +406,13 @@ impl IkChains {
         }
         .validate()?;
         check_frame(self.chain_slice(k), spec.root_frame, points.len())?;
+        // The root frame may tie the chain to another point: before and after.
+        self.note(k, true);
         self.specs[k] = ChainSpec {
             joint: self.specs[k].joint,
             ..*spec
         };
+        self.note(k, true);
         Ok(())
     }
 
@@ -408,6 +442,7 @@ impl IkChains {
             });
         }
         self.joints[range.start + j] = joint;
+        self.note(k, false);
         Ok(())
     }
 
@@ -418,6 +453,7 @@ impl IkChains {
         let range = self.joint_range(k);
         self.joints[range].fill(joint);
         self.specs[k].joint = joint;
+        self.note(k, false);
         Ok(())
     }
 
@@ -531,15 +567,14 @@ impl Stage for IkChains {
 
     /// A chain ties its points together, and to the point its root frame turns with.
     fn couple(&self, couplings: &mut Couplings) -> bool {
-        for (k, spec) in self.specs.iter().enumerate() {
-            let chain = self.chain_slice(k).iter().map(|&i| i as usize);
-            let frame = match spec.root_frame {
-                RootFrame::Point(p) => Some(p),
-                RootFrame::Fixed(_) => None,
-            };
-            couplings.join_all(chain.chain(frame));
+        for k in 0..self.len() {
+            couplings.join_all(self.ties(k));
         }
         true
+    }
+
+    fn take_edit(&mut self, wake: &mut dyn FnMut(usize)) -> Edit {
+        self.edits.take(wake)
     }
 
     /// A chain whose points sleep is not solved; a new target is an edit, which wakes it.
@@ -557,6 +592,7 @@ impl Stage for IkChains {
             iterations,
             scratch,
             asleep,
+            ..
         } = self;
         for (k, spec) in specs.iter().enumerate() {
             iterations[k] = 0;

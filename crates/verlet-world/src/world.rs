@@ -6,6 +6,7 @@ use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+use verlet_core::island::Edit;
 use verlet_core::{
     Damping, Mass, Point, PointSlicesMut, PointStorage, Points, PointsMut, Stage, StepContext,
     Vec2, VelocitiesMut, integrate, math::is_finite,
@@ -70,10 +71,13 @@ pub struct WorldConfig {
 /// user's stage does unless it says otherwise) makes the whole world one island, which
 /// sleeps only when everything is still.
 ///
-/// A call that moves, pushes or changes a point wakes its island; adding or editing a stage,
-/// or new settings, wake every island (an edited collider may now overlap a sleeping body).
-/// A stage that starts moving points on a clock of its own (an animation, a motor) is not
-/// told while their island sleeps: whoever starts it calls [`World::wake`].
+/// A call that moves, pushes or changes a point wakes its island. An edit of a stage wakes
+/// the islands of the points the stage says the edit concerns ([`Stage::take_edit`]): a
+/// link's rest length edited every frame, as a muscle's is, keeps only its own body awake,
+/// and a kinematic collider given a velocity wakes only the bodies it reaches. A stage that
+/// cannot say (the default), a collider moved by hand, a stage added and new settings wake
+/// every island. A stage that starts moving points on a clock of its own (an animation, a
+/// motor) is not told while their island sleeps: whoever starts it calls [`World::wake`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sleep {
     /// The speed (m/s, finite and >= 0) below which a point counts as still.
@@ -335,10 +339,10 @@ impl World {
 
     /// Whether the whole world is asleep: every body sleeps (see [`WorldConfig::sleep`]).
     /// A sleeping world's step only advances the clock. A call that moves, pushes or
-    /// changes a point wakes that point's body; adding or editing a stage, new settings and
-    /// [`World::wake`] wake them all. Added points start awake, on bodies of their own
-    /// until a stage ties them to others. A call that is rejected changes nothing, and so
-    /// wakes nothing either.
+    /// changes a point wakes that point's body, and an edit of a stage the bodies it
+    /// concerns (see [`Sleep`]); adding a stage, new settings and [`World::wake`] wake them
+    /// all. Added points start awake, on bodies of their own until a stage ties them to
+    /// others. A call that is rejected changes nothing, and so wakes nothing either.
     pub fn is_asleep(&self) -> bool {
         !self.islands.is_stale() && self.islands.all_asleep()
     }
@@ -511,6 +515,9 @@ impl World {
                 source,
             })?;
         let index = self.stages.len() as u32;
+        // Whatever the stage recorded before it joined: every body wakes anyway.
+        let mut stage = stage;
+        stage.take_edit(&mut |_| {});
         self.stages.push(Entry {
             stage: Box::new(stage),
             quarantined: false,
@@ -581,6 +588,10 @@ impl World {
     /// them this never fails; a user stage that let an invalid index in is quarantined —
     /// skipped by every step, and marked so in [`World::stats`] — until a later edit makes
     /// it valid.
+    ///
+    /// With sleeping on, the stage says what the edit changed ([`Stage::take_edit`]): the
+    /// bodies of the points it concerns wake, and no others, or every body when the stage
+    /// cannot say. A call that changed nothing wakes nothing.
     pub fn edit_stage<T: Stage, R, E>(
         &mut self,
         handle: StageHandle<T>,
@@ -594,27 +605,34 @@ impl World {
         let any: &mut dyn Any = &mut *entry.stage;
         let stage = any.downcast_mut::<T>().expect("type checked by entry()");
         let result = edit(stage, &self.points);
+        let islands = &mut self.islands;
+        let changed = entry.stage.take_edit(&mut |i| islands.wake_point(i));
         let check = entry.stage.validate(self.points.len());
-        entry.quarantined = check.is_err();
+        let was_quarantined = std::mem::replace(&mut entry.quarantined, check.is_err());
         let pos = self
             .order
             .iter()
             .position(|&k| k as usize == i)
             .expect("every stage is ordered");
         self.stats.stages[pos].quarantined = entry.quarantined;
-        // The edit may have tied points together, or cut them apart, even if it failed
-        // part way: the islands are built again before the next step. Those it left as
-        // they were keep their sleep, and the stage hears again which points sleep.
-        self.islands.invalidate();
+        // New or removed couplings, or a stage going into or out of quarantine, change the
+        // bodies: they are found again before the next step, and those left as they were
+        // keep their sleep.
+        match changed {
+            Edit::Points if was_quarantined == entry.quarantined => {}
+            Edit::Points | Edit::Couplings => self.islands.invalidate(),
+            Edit::Everything => {
+                self.islands.invalidate();
+                self.islands.wake_all();
+            }
+        }
         if let Err(source) = check {
             return Err(WorldError::InvalidStage {
                 stage: entry.stage.name().to_string(),
                 source,
             });
         }
-        let r = result?;
-        self.wake();
-        Ok(r)
+        result.map_err(WorldError::from)
     }
 
     // ----- the step -----------------------------------------------------------------
