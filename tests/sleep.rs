@@ -276,7 +276,7 @@ fn a_stage_that_cannot_say_what_it_ties_makes_the_world_one_island() {
 }
 
 #[test]
-fn points_added_to_a_sleeping_world_start_awake_on_islands_of_their_own() {
+fn points_and_bodies_added_to_a_sleeping_world_start_awake_on_islands_of_their_own() {
     let (mut w, l) = sleepy_world();
     let blob = blob_at(&mut w, &l, 0.0);
     assert!(settle(&mut w).is_some());
@@ -293,6 +293,23 @@ fn points_added_to_a_sleeping_world_start_awake_on_islands_of_their_own() {
     assert_eq!(positions(&w, blob.clone()), still, "the blob sleeps on");
     assert!(asleep(&w, blob.clone()));
     assert_eq!(w.islands(), 2);
+
+    // A whole new blob, links and area and all, dropped beside it: the new one falls, the
+    // old one sleeps on.
+    let dropped = scene::blob(
+        &mut w,
+        l.links,
+        l.areas,
+        &BlobSpec::new(vec2(-2.0, 1.5), 0.3, 24),
+    );
+    let dropped = dropped.unwrap().points;
+    let top = w.points().position(dropped.start + 6).unwrap().y;
+    for _ in 0..30 {
+        w.step(DT).unwrap();
+    }
+    assert!(w.points().position(dropped.start + 6).unwrap().y < top - 0.1);
+    assert_eq!(positions(&w, blob.clone()), still, "the blob sleeps on");
+    assert_eq!(w.islands(), 3);
 }
 
 #[test]
