@@ -466,6 +466,10 @@ pub struct Colliders {
     /// Sleeping points a kinematic collider reached since the world last asked
     /// ([`Stage::take_disturbed`]).
     disturbed: Vec<u32>,
+    /// The sleeping points in chunks of consecutive ones, for the moving colliders to look
+    /// for; found again after each change of what sleeps.
+    sleepers: Vec<Sleepers>,
+    sleepers_stale: bool,
     /// Whether an edit since the world last asked moved or changed a collider, which may
     /// now touch any point ([`Stage::take_edit`]).
     edits: EditLog,
@@ -487,6 +491,8 @@ impl Default for Colliders {
             log: ContactLog::default(),
             asleep: SleepMask::default(),
             disturbed: Vec::new(),
+            sleepers: Vec::new(),
+            sleepers_stale: false,
             edits: EditLog::default(),
         }
     }
@@ -718,6 +724,45 @@ impl Colliders {
     }
 }
 
+/// The most consecutive sleeping points one query of the moving colliders covers.
+const SLEEP_CHUNK: u32 = 16;
+
+/// Up to [`SLEEP_CHUNK`] consecutive sleeping points, and their bounds grown by their
+/// reach. Sleeping points do not move, so the bounds hold until what sleeps changes.
+#[derive(Debug, Clone)]
+struct Sleepers {
+    aabb: Aabb,
+    start: u32,
+    end: u32,
+}
+
+impl Sleepers {
+    /// Fills `chunks` with the points among `0..points` that are `asleep`, each point's
+    /// bounds given by `reach`.
+    fn find(
+        chunks: &mut Vec<Sleepers>,
+        points: usize,
+        asleep: impl Fn(usize) -> bool,
+        reach: impl Fn(usize) -> Aabb,
+    ) {
+        chunks.clear();
+        for i in (0..points).filter(|&i| asleep(i)) {
+            let i32 = i as u32;
+            match chunks.last_mut() {
+                Some(c) if c.end == i32 && c.end - c.start < SLEEP_CHUNK => {
+                    c.aabb.merge(&reach(i));
+                    c.end += 1;
+                }
+                _ => chunks.push(Sleepers {
+                    aabb: reach(i),
+                    start: i32,
+                    end: i32 + 1,
+                }),
+            }
+        }
+    }
+}
+
 impl Stage for Colliders {
     fn name(&self) -> &str {
         "colliders"
@@ -747,6 +792,7 @@ impl Stage for Colliders {
     fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
         self.asleep.set(sleeping);
         self.log.set_sleeping(&self.asleep);
+        self.sleepers_stale = true;
     }
 
     /// A new velocity wakes nothing (the collider wakes what it reaches); anything else
@@ -791,23 +837,32 @@ impl Stage for Colliders {
             sliding,
             asleep,
             disturbed,
+            sleepers,
+            sleepers_stale,
             ..
         } = self;
         // A sleeping point is only looked for, once a step, by the kinematic colliders
-        // that move: one that reaches it wakes its body.
+        // that move: one that reaches it wakes its body. They look a chunk of sleeping
+        // points at a time, and point by point only in a chunk they reach.
         if asleep.any() && ctx.substep == 0 && !moving.parts.is_empty() {
-            for i in (0..points.len()).filter(|&i| asleep.point(i)) {
+            let reach = |i: usize| {
                 let p = Point2::from(points.position(i));
-                let reach = points.radius(i).max(skin) + margin;
-                let aabb = Aabb::new(p, p).loosened(reach);
+                Aabb::new(p, p).loosened(points.radius(i).max(skin) + margin)
+            };
+            if std::mem::take(sleepers_stale) {
+                Sleepers::find(sleepers, points.len(), |i| asleep.point(i), reach);
+            }
+            let moved = |aabb: &Aabb| {
                 let mut reached = false;
-                moving.overlapping(&aabb, |j| {
+                moving.overlapping(aabb, |j| {
                     let part = &parts[j as usize];
                     reached |= part.pose != part.prev;
                 });
-                if reached {
-                    disturbed.push(i as u32);
-                }
+                reached
+            };
+            for chunk in sleepers.iter().filter(|c| moved(&c.aabb)) {
+                let reached = (chunk.start..chunk.end).filter(|&i| moved(&reach(i as usize)));
+                disturbed.extend(reached);
             }
         }
         for run in asleep.awake(points.len()) {
