@@ -233,8 +233,8 @@ impl Sliding {
 /// Each substep's contacts arrive in point order (the candidate pairs are made point by
 /// point), so merging them into the step's list is linear: no sort, and no allocation
 /// once the buffers have grown to the scene's number of contacts. The contacts of sleeping
-/// points are kept aside, as they were when the points fell asleep, and merged in once a
-/// step, after the last substep.
+/// points are kept in a list of their own, as they were when the points fell asleep, which
+/// the steps leave alone: a query goes through both lists.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct ContactLog {
     contacts: Vec<Contact>,

@@ -747,16 +747,16 @@ impl Sleepers {
     ) {
         chunks.clear();
         for i in (0..points).filter(|&i| asleep(i)) {
-            let i32 = i as u32;
+            let at = i as u32;
             match chunks.last_mut() {
-                Some(c) if c.end == i32 && c.end - c.start < SLEEP_CHUNK => {
+                Some(c) if c.end == at && c.end - c.start < SLEEP_CHUNK => {
                     c.aabb.merge(&reach(i));
                     c.end += 1;
                 }
                 _ => chunks.push(Sleepers {
                     aabb: reach(i),
-                    start: i32,
-                    end: i32 + 1,
+                    start: at,
+                    end: at + 1,
                 }),
             }
         }
@@ -787,8 +787,9 @@ impl Stage for Colliders {
 
     /// Sleeping points are not tested against the fixed colliders, and keep the contacts
     /// they had when they fell asleep ([`Colliders::contacts`]); the moving kinematic
-    /// colliders look for them only to wake them ([`Stage::take_disturbed`]). Edits of the
-    /// colliders wake every body.
+    /// colliders look for them only to wake them ([`Stage::take_disturbed`]). An edit that
+    /// adds, moves or changes a collider wakes every body; a new velocity wakes none
+    /// ([`Colliders::set_velocity`]).
     fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
         self.asleep.set(sleeping);
         self.log.set_sleeping(&self.asleep);
