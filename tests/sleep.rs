@@ -18,7 +18,8 @@ pub(crate) fn sleepy_world() -> (World, Layers) {
     })
     .unwrap();
     let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
-    // The coloured solver: the awake links are coloured again as a set of their own.
+    // The coloured solver: the awake links get a layout of their own, filtered from the
+    // whole set's.
     w.edit_stage(l.links, |d, _| d.set_solver(LinkSolver::Coloured))
         .unwrap();
     let ground = Material::default().with_friction(0.6, 0.5).unwrap();
@@ -37,6 +38,7 @@ fn sway(step: usize) -> Vec2 {
     vec2(0.4 * (step as f32 * 0.05).sin(), 0.0)
 }
 
+/// The bits of the positions of `points`.
 fn positions(w: &World, points: Range<usize>) -> Vec<[u32; 2]> {
     points
         .map(|i| {
@@ -46,6 +48,7 @@ fn positions(w: &World, points: Range<usize>) -> Vec<[u32; 2]> {
         .collect()
 }
 
+/// Whether every one of `points` sleeps.
 fn asleep(w: &World, points: Range<usize>) -> bool {
     points
         .into_iter()
