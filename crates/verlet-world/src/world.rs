@@ -591,7 +591,7 @@ impl World {
     ///
     /// With sleeping on, the stage says what the edit changed ([`Stage::take_edit`]): the
     /// bodies of the points it concerns wake, and no others, or every body when the stage
-    /// cannot say. A call that changed nothing wakes nothing.
+    /// cannot say. A call that changed nothing of a stage that can say wakes nothing.
     pub fn edit_stage<T: Stage, R, E>(
         &mut self,
         handle: StageHandle<T>,
