@@ -942,8 +942,12 @@ impl Stage for DistanceConstraints {
         "distance"
     }
 
+    /// Links to solve: all of them, or while some points sleep the awake ones.
     fn has_work(&self) -> bool {
-        !self.is_empty()
+        match &self.awake {
+            Some(awake) => !awake.links.is_empty(),
+            None => !self.is_empty(),
+        }
     }
 
     fn has_velocity_work(&self) -> bool {
@@ -979,10 +983,7 @@ impl Stage for DistanceConstraints {
     fn begin_substep(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
         self.inv_dt2 = ctx.inv_dt2;
         if let Some(awake) = &mut self.awake {
-            if !awake.links.is_empty() {
-                awake.links.begin_substep(points, ctx);
-            }
-            return;
+            return awake.links.begin_substep(points, ctx);
         }
         if self.solver == Solver::Coloured {
             if self.colours_dirty {
@@ -1024,10 +1025,7 @@ impl Stage for DistanceConstraints {
 
     fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
         if let Some(awake) = &mut self.awake {
-            if !awake.links.is_empty() {
-                awake.links.solve(points, ctx);
-            }
-            return;
+            return awake.links.solve(points, ctx);
         }
         let h2 = ctx.inv_dt2;
         match (self.solver, self.projection) {
@@ -1045,10 +1043,7 @@ impl Stage for DistanceConstraints {
     /// enough to be swept by frontier; the other solvers iterate as `solve` does.
     fn solve_iterations(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext, iterations: u32) {
         if let Some(awake) = &mut self.awake {
-            if !awake.links.is_empty() {
-                awake.links.solve_iterations(points, ctx, iterations);
-            }
-            return;
+            return awake.links.solve_iterations(points, ctx, iterations);
         }
         if self.solver != Solver::Coloured {
             for k in 0..iterations {

@@ -172,8 +172,19 @@ pub struct SleepMask {
 impl SleepMask {
     /// Takes `sleeping` over, reusing the storage.
     pub fn set(&mut self, sleeping: &Sleeping<'_>) {
+        let flags = sleeping.flags();
+        self.fill(flags.len(), |f| f.copy_from_slice(flags));
+    }
+
+    /// Covers `points` points, all awake until `mark` sets the flags of those that sleep,
+    /// and finds the runs of awake ones; reuses the storage.
+    pub fn fill(&mut self, points: usize, mark: impl FnOnce(&mut [bool])) {
         self.asleep.clear();
-        self.asleep.extend_from_slice(sleeping.flags());
+        self.asleep.resize(points, false);
+        mark(&mut self.asleep);
+        if !self.asleep.contains(&true) {
+            self.asleep.clear();
+        }
         self.awake.clear();
         let mut start = None;
         for (i, &asleep) in self.asleep.iter().enumerate() {
@@ -189,6 +200,17 @@ impl SleepMask {
         if let Some(s) = start {
             self.awake.push((s, self.asleep.len() as u32));
         }
+    }
+
+    /// The flags, one per point covered: empty while none sleeps.
+    pub fn flags(&self) -> &[bool] {
+        &self.asleep
+    }
+
+    /// The awake points the mask covers, as runs `start..end` of indices in order: empty
+    /// while none sleeps.
+    pub fn awake_runs(&self) -> &[(u32, u32)] {
+        &self.awake
     }
 
     /// Whether point `i` sleeps (false for a point the mask does not cover).

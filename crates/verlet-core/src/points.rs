@@ -290,19 +290,8 @@ impl<'a> PointSlicesMut<'a> {
     }
 }
 
-impl PointSlicesMut<'_> {
-    /// Points `range` only (clamped to the length): for running the integrator, or a
-    /// stage, over part of a storage.
-    #[inline]
-    pub fn range(self, range: Range<usize>) -> Self {
-        let (_, rest) = self.split_at(range.start);
-        let (part, _) = rest.split_at(range.end.saturating_sub(range.start));
-        part
-    }
-}
-
 /// Slices of a storage are a storage of their own: the integrator and the stages run over
-/// part of the points through them ([`PointSlicesMut::range`]).
+/// part of the points through them ([`PointSlicesMut::split_at`]).
 impl PointStorage for PointSlicesMut<'_> {
     fn len(&self) -> usize {
         PointSlicesMut::len(self)

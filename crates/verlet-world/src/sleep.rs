@@ -1,7 +1,7 @@
 //! The world's islands, and which of them sleep (see [`verlet_core::island`]).
 
 use verlet_core::PointSlicesMut;
-use verlet_core::island::{Couplings, Sleeping};
+use verlet_core::island::{Couplings, SleepMask, Sleeping};
 
 use crate::world::Sleep;
 
@@ -25,15 +25,12 @@ pub(crate) struct Islands {
     /// How long (s) each island has been still.
     still_for: Vec<f32>,
     asleep: Vec<bool>,
-    /// Per point: whether its island sleeps, for the stages; brought up to date by
-    /// [`Islands::settle`].
-    point_asleep: Vec<bool>,
+    /// Per point, whether its island sleeps, and the runs of awake points (what the
+    /// integrator goes through); brought up to date by [`Islands::settle`].
+    mask: SleepMask,
     /// How many islands, and points, sleep.
     sleeping: usize,
     sleeping_points: usize,
-    /// The awake points as maximal runs, in index order: what the integrator goes through.
-    /// Brought up to date by [`Islands::settle`].
-    awake: Vec<Run>,
     /// An island fell asleep or woke since the last [`Islands::settle`].
     pending: bool,
     /// The stages' couplings changed, or points were added: build again before stepping.
@@ -61,31 +58,14 @@ impl Islands {
             return false;
         }
         self.pending = false;
-        let n = self.of.len();
-        self.point_asleep.clear();
-        self.point_asleep.resize(n, false);
-        for k in 0..self.size.len() {
-            if self.asleep[k] {
-                let runs = &self.runs[self.run_start[k] as usize..self.run_start[k + 1] as usize];
-                for &(a, b) in runs {
-                    self.point_asleep[a as usize..b as usize].fill(true);
+        let (asleep, run_start, runs) = (&self.asleep, &self.run_start, &self.runs);
+        self.mask.fill(self.of.len(), |flags| {
+            for k in (0..asleep.len()).filter(|&k| asleep[k]) {
+                for &(a, b) in &runs[run_start[k] as usize..run_start[k + 1] as usize] {
+                    flags[a as usize..b as usize].fill(true);
                 }
             }
-        }
-        self.awake.clear();
-        let mut i = 0;
-        while i < n {
-            let start = i;
-            while i < n && !self.point_asleep[i] {
-                i += 1;
-            }
-            if i > start {
-                self.awake.push((start as u32, i as u32));
-            }
-            while i < n && self.point_asleep[i] {
-                i += 1;
-            }
-        }
+        });
         true
     }
 
@@ -111,16 +91,12 @@ impl Islands {
 
     /// Which points sleep, for the stages (as of the last [`Islands::settle`]).
     pub fn sleeping(&self) -> Sleeping<'_> {
-        if self.sleeping == 0 {
-            Sleeping::none()
-        } else {
-            Sleeping::new(&self.point_asleep)
-        }
+        Sleeping::new(self.mask.flags())
     }
 
     /// The awake points, as runs.
     pub fn awake(&self) -> &[Run] {
-        &self.awake
+        self.mask.awake_runs()
     }
 
     /// Builds the islands of `points` points from the couplings `couple` reports.

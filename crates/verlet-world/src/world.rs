@@ -693,8 +693,10 @@ impl World {
         self.islands.build(self.points.len(), |couplings| {
             let mut known = true;
             for e in stages.iter_mut() {
-                // A stage that does not run moves nothing, and ties nothing.
-                e.couples = !e.quarantined && e.stage.has_work() && e.stage.couple(couplings);
+                // Every stage that says what it ties hears what sleeps, even one with no
+                // work now (all of its constraints may be asleep). One that cannot say
+                // makes the world one island only if it has work: idle, it moves nothing.
+                e.couples = !e.quarantined && e.stage.couple(couplings);
                 known &= e.couples || e.quarantined || !e.stage.has_work();
             }
             if !known {
