@@ -31,13 +31,22 @@ use crate::error::ConstraintError;
 ///
 /// | solver | order | topology | for |
 /// |---|---|---|---|
-/// | [`GaussSeidel`](Solver::GaussSeidel) | insertion order, one at a time | any | ropes and small sets: a correction runs the length of a chain in one sweep |
-/// | [`Coloured`](Solver::Coloured) | colour by colour; vectorised, parallel | any | cloth and other large sets |
+/// | [`Auto`](Solver::Auto) (the default) | `Direct` while the set has no loop, `Mesh` once it has one | any | everything: the accurate choice, re-made after every structural edit |
 /// | [`Direct`](Solver::Direct) | every chain or tree at once, exactly | no loops | heavy loads on light chains, inextensible ropes and skeletons |
+/// | [`Mesh`](Solver::Mesh) | a spanning forest exactly, then the other links by colour | any | cloth, rings and other sets with loops (see [`crate::mesh`]) |
+/// | [`Coloured`](Solver::Coloured) | colour by colour; vectorised, parallel | any | the cheapest sweep of a large set, where stretch does not matter |
+/// | [`GaussSeidel`](Solver::GaussSeidel) | insertion order, one at a time | any | the classic loop, to compare against; needs two iterations or more on meshes (see [`crate::mesh`]) |
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Solver {
-    /// Gauss-Seidel: one constraint at a time, in insertion order. Any topology.
+    /// Chosen from the set's structure: [`Direct`](Solver::Direct) while its links form a
+    /// forest (chains and trees), [`Mesh`](Solver::Mesh) once a link closes a loop, and
+    /// chosen again when links are removed. [`DistanceConstraints::solver_in_use`]
+    /// says which.
+    ///
+    /// [`DistanceConstraints::solver_in_use`]: crate::DistanceConstraints::solver_in_use
     #[default]
+    Auto,
+    /// Gauss-Seidel: one constraint at a time, in insertion order. Any topology.
     GaussSeidel,
     /// Graph-coloured Gauss-Seidel: the set split into colours of constraints that share no
     /// point, solved colour by colour, vectorised over runs of consecutive points and split
@@ -47,6 +56,12 @@ pub enum Solver {
     /// Every chain and tree of links solved at once, each iteration a Newton step on all its
     /// multipliers. No loops (a ring of links is refused); inextensible at any mass ratio.
     Direct,
+    /// Block Gauss-Seidel over a spanning forest: the links that reach each point from the
+    /// nearest pinned point (a breadth-first forest) solved exactly as by
+    /// [`Direct`](Solver::Direct), the loop-closing rest by colour, in every iteration; the
+    /// parts of the set with no pin in insertion order. Any topology; a hanging cloth
+    /// carries its weight to its pins through exact chains.
+    Mesh,
 }
 
 /// Keeps track, as links are added, of whether the set is still a forest.
@@ -116,27 +131,31 @@ pub(crate) struct TreeLayout {
     /// Per tree: whether it is a chain, laid out end to end (link `q` and `q + 1` meet at
     /// link `q`'s pivot).
     pub path: Vec<bool>,
+    /// Per chain, its points end to end (link `q` joins the `q`th and the `q + 1`th):
+    /// tree `t`'s are `chain[chain_start[t]..chain_start[t + 1]]`, empty for a tree that
+    /// branches.
+    pub chain: Vec<u32>,
+    pub chain_start: Vec<u32>,
 }
 
-/// Orders the links `a[k]`-`b[k]` (a forest, as [`ForestCheck`] guarantees) for elimination,
-/// tree by tree, leaf first, deterministically.
-pub(crate) fn layout(a: &[u32], b: &[u32]) -> TreeLayout {
+/// The links `a[k]`-`b[k]` at each point, in link order (CSR): point `p`'s are
+/// `incident[start[p]..start[p + 1]]`, for every point up to the largest index named.
+pub(crate) fn incidence(a: &[u32], b: &[u32]) -> (Vec<u32>, Vec<u32>) {
     let n_points = a
         .iter()
         .chain(b)
         .map(|&i| i as usize + 1)
         .max()
         .unwrap_or(0);
-    // Links at each point (CSR).
-    let mut count = vec![0u32; n_points + 1];
+    let mut start = vec![0u32; n_points + 1];
     for (&i, &j) in a.iter().zip(b) {
-        count[i as usize + 1] += 1;
-        count[j as usize + 1] += 1;
+        start[i as usize + 1] += 1;
+        start[j as usize + 1] += 1;
     }
     for p in 0..n_points {
-        count[p + 1] += count[p];
+        start[p + 1] += start[p];
     }
-    let mut fill = count.clone();
+    let mut fill = start.clone();
     let mut incident = vec![0u32; 2 * a.len()];
     for (k, (&i, &j)) in a.iter().zip(b).enumerate() {
         for p in [i as usize, j as usize] {
@@ -144,11 +163,20 @@ pub(crate) fn layout(a: &[u32], b: &[u32]) -> TreeLayout {
             fill[p] += 1;
         }
     }
+    (start, incident)
+}
+
+/// Orders the links `a[k]`-`b[k]` (a forest, as [`ForestCheck`] guarantees) for elimination,
+/// tree by tree, leaf first, deterministically.
+pub(crate) fn layout(a: &[u32], b: &[u32]) -> TreeLayout {
+    let (count, incident) = incidence(a, b);
+    let n_points = count.len() - 1;
     let links_at = |p: usize| &incident[count[p] as usize..count[p + 1] as usize];
 
     let mut out = TreeLayout {
         start: vec![0],
         pstart: vec![0],
+        chain_start: vec![0],
         ..Default::default()
     };
     let mut local = vec![u32::MAX; n_points];
@@ -241,6 +269,30 @@ pub(crate) fn layout(a: &[u32], b: &[u32]) -> TreeLayout {
                         .expect("a link is in its pivot's star") as u32;
             }
         }
+        if path {
+            // End to end: link 0's free end, then each link's far end in turn.
+            let tl = &out.links[tree_start..];
+            let second = if tl.len() > 1 {
+                tl[0].pivot
+            } else {
+                tl[0].ends[1]
+            };
+            let mut at = if tl[0].ends[0] == second {
+                tl[0].ends[1]
+            } else {
+                tl[0].ends[0]
+            };
+            out.chain.push(tree_points[at as usize]);
+            for l in tl {
+                at = if l.ends[0] == at {
+                    l.ends[1]
+                } else {
+                    l.ends[0]
+                };
+                out.chain.push(tree_points[at as usize]);
+            }
+        }
+        out.chain_start.push(out.chain.len() as u32);
         out.points.extend(tree_points);
         out.path.push(path);
         out.start.push(out.links.len() as u32);
@@ -269,6 +321,11 @@ impl TreeLayout {
             &self.star[self.star_start[s] as usize..self.star_start[s + 1] as usize],
             self.block_start[s] as usize,
         )
+    }
+
+    /// Chain `t`'s points end to end (empty for a tree that branches).
+    pub fn chain(&self, t: usize) -> &[u32] {
+        &self.chain[self.chain_start[t] as usize..self.chain_start[t + 1] as usize]
     }
 
     /// How many coupling entries the scratch needs.

@@ -1,9 +1,12 @@
 //! Distance constraints: pairs of points held at a rest length.
 //!
 //! A set is plain arrays (`a`, `b`, rest length, PBD stiffness, XPBD compliance and the
-//! accumulated multiplier), solved Gauss-Seidel in insertion order: each constraint sees the
-//! corrections of the ones before it in the same iteration. Build ropes and cloth in the
-//! order you want corrections to travel (root to tip for a hanging rope).
+//! accumulated multiplier), solved by the [`Solver`] it names. The default,
+//! [`Solver::Auto`], solves chains and trees exactly ([`Solver::Direct`]) and sets with
+//! loops by the mesh solver ([`Solver::Mesh`]: a spanning forest exactly, the other links by
+//! colour), and chooses again after every structural edit. [`Solver::GaussSeidel`] solves
+//! in insertion order, each constraint seeing the corrections of the ones before it in the
+//! same iteration.
 //!
 //! For one constraint between `a` and `b`, with `d = p_b - p_a`, `C = |d| - rest`,
 //! `n = d / |d|` and inverse masses `w_a`, `w_b`:
@@ -152,12 +155,19 @@ pub struct DistanceConstraints {
     lambda: Vec<f32>,
     /// SHAKE only: each constraint's unit gradient at the start of the substep.
     grad0: Vec<[f32; 2]>,
-    solver: Solver,
-    /// Direct solver only: the path check, the chains, and per-link scratch.
+    /// The solver asked for ([`Solver::Auto`] by default) and the one that runs.
+    requested: Solver,
+    solver: InUse,
+    /// Direct solver (and `Auto` while the set is a forest): the loop check, the chains,
+    /// and per-link scratch.
     forest: ForestCheck,
     trees: TreeLayout,
     trees_dirty: bool,
     scratch: TreeScratch,
+    /// Mesh solver only: the spanning forest and the other links as sets of their own,
+    /// built at the first substep after a structural edit or a change of pins.
+    mesh: Option<Box<MeshParts>>,
+    mesh_dirty: bool,
     /// Coloured solver only: the set in solver order, rebuilt after every structural edit.
     colours: ColourLayout,
     colours_dirty: bool,
@@ -173,6 +183,95 @@ pub struct DistanceConstraints {
     edits: EditLog,
 }
 
+/// The solver a set runs: what [`Solver::Auto`] resolves to, or the one asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+enum InUse {
+    GaussSeidel,
+    Coloured,
+    /// An empty set is a forest.
+    #[default]
+    Direct,
+    Mesh,
+}
+
+impl InUse {
+    fn public(self) -> Solver {
+        match self {
+            InUse::GaussSeidel => Solver::GaussSeidel,
+            InUse::Coloured => Solver::Coloured,
+            InUse::Direct => Solver::Direct,
+            InUse::Mesh => Solver::Mesh,
+        }
+    }
+}
+
+/// The blocks of the mesh solver, each a set of its own (see [`crate::mesh`]).
+#[derive(Debug, Clone, Default)]
+struct MeshParts {
+    /// The spanning forest grown from the pins, solved by the direct solver.
+    forest: DistanceConstraints,
+    /// The links that close its loops, solved by colour.
+    others: DistanceConstraints,
+    /// The links of the parts without a pin, solved in insertion order.
+    free: DistanceConstraints,
+    /// Per link of the whole set: its block (in the top two bits: 0 the forest, 1 the
+    /// others, 2 the free links) and its index there.
+    place: Vec<u32>,
+    /// The set's points, and the pins among them the forest was grown from.
+    nodes: Vec<u32>,
+    pins: PinKey,
+}
+
+/// Where [`MeshParts::place`] keeps a link's block.
+const BLOCK_SHIFT: u32 = 30;
+
+impl MeshParts {
+    fn part(&self, k: usize) -> (&DistanceConstraints, usize) {
+        let p = self.place[k];
+        let j = (p & ((1 << BLOCK_SHIFT) - 1)) as usize;
+        match p >> BLOCK_SHIFT {
+            0 => (&self.forest, j),
+            1 => (&self.others, j),
+            _ => (&self.free, j),
+        }
+    }
+
+    fn part_mut(&mut self, k: usize) -> (&mut DistanceConstraints, usize) {
+        let p = self.place[k];
+        let j = (p & ((1 << BLOCK_SHIFT) - 1)) as usize;
+        match p >> BLOCK_SHIFT {
+            0 => (&mut self.forest, j),
+            1 => (&mut self.others, j),
+            _ => (&mut self.free, j),
+        }
+    }
+
+    fn blocks_mut(&mut self) -> [&mut DistanceConstraints; 3] {
+        [&mut self.forest, &mut self.others, &mut self.free]
+    }
+}
+
+/// Which of a set's points are pinned, in a few bytes: how many, and a hash of which.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+struct PinKey {
+    count: u32,
+    hash: u64,
+}
+
+impl PinKey {
+    /// The key of the pinned points among `nodes`.
+    fn of(nodes: &[u32], points: &PointsMut<'_>) -> PinKey {
+        let mut key = PinKey::default();
+        for &p in nodes {
+            let pinned = points.inv_mass(p as usize) == 0.0;
+            key.count += pinned as u32;
+            let mix = (p as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            key.hash = key.hash.wrapping_add(if pinned { mix } else { 0 });
+        }
+        key
+    }
+}
+
 /// The awake part of a set whose other points sleep.
 #[derive(Debug, Clone, Default)]
 struct AwakeLinks {
@@ -183,7 +282,8 @@ struct AwakeLinks {
 }
 
 impl DistanceConstraints {
-    /// An empty set using `projection`, without force output (see
+    /// An empty set using `projection` and [`Solver::Auto`] (exact for chains and trees,
+    /// the mesh solver for sets with loops), without force output (see
     /// [`with_forces`](Self::with_forces)).
     pub fn new(projection: Projection) -> Self {
         DistanceConstraints {
@@ -218,6 +318,7 @@ impl DistanceConstraints {
         self.fold_awake();
         self.edits.everything();
         self.projection = projection;
+        self.mesh_dirty = true;
     }
 
     /// Adds a constraint between points `a` and `b` of `points` and returns its index.
@@ -247,9 +348,13 @@ impl DistanceConstraints {
         let rest = check_rest(rest)?;
         let stiffness = check_stiffness(link.stiffness)?;
         let compliance = check_compliance(link.compliance)?;
-        if self.solver == Solver::Direct {
-            self.forest.admit(ia, ib)?;
-            self.trees_dirty = true;
+        if self.solver == InUse::Direct {
+            match self.forest.admit(ia, ib) {
+                Ok(()) => self.trees_dirty = true,
+                Err(e) if self.requested == Solver::Direct => return Err(e),
+                // Auto: the first loop moves the set to the mesh solver.
+                Err(_) => self.use_solver(InUse::Mesh),
+            }
         }
         self.fold_awake();
         self.edits.couple([a, b]);
@@ -260,6 +365,8 @@ impl DistanceConstraints {
     /// Appends a checked link.
     fn push(&mut self, ia: u32, ib: u32, rest: f32, stiffness: f32, compliance: f32) {
         self.colours_dirty = true;
+        self.mesh_dirty = true;
+        self.trees_dirty = true;
         self.a.push(ia);
         self.b.push(ib);
         self.rest.push(rest);
@@ -302,46 +409,84 @@ impl DistanceConstraints {
         self.a.truncate(len);
         self.b.truncate(len);
         self.colours_dirty = true;
-        if self.solver == Solver::Direct {
-            self.forest = ForestCheck::default();
-            for (&a, &b) in self.a.iter().zip(&self.b) {
-                self.forest
-                    .admit(a, b)
-                    .expect("part of a forest is a forest");
-            }
-            self.trees_dirty = true;
+        self.mesh_dirty = true;
+        if self.requested == Solver::Auto || self.solver == InUse::Direct {
+            // Part of a forest is a forest; part of a mesh may be one again.
+            let in_use = self
+                .resolve(self.requested)
+                .expect("only Direct is refused");
+            self.use_solver(in_use);
         }
     }
 
-    /// The solver in use.
+    /// The solver asked for ([`Solver::Auto`] unless [`set_solver`](Self::set_solver)
+    /// named another).
     pub fn solver(&self) -> Solver {
-        self.solver
+        self.requested
+    }
+
+    /// The solver that runs: what [`Solver::Auto`] chose from the links (never `Auto`
+    /// itself), or the one asked for.
+    pub fn solver_in_use(&self) -> Solver {
+        self.solver.public()
     }
 
     /// Switches the solver. [`Solver::Direct`] is refused, and nothing changed, unless the
     /// set is a forest (chains and trees of links, no loops); while it is in use, a link that
-    /// would close a loop is refused too.
+    /// would close a loop is refused too. [`Solver::Auto`] picks the direct solver for a
+    /// forest and the mesh solver otherwise, and picks again whenever links are added or
+    /// removed.
     pub fn set_solver(&mut self, solver: Solver) -> Result<(), ConstraintError> {
-        if solver == Solver::Direct {
-            let mut forest = ForestCheck::default();
-            for (&a, &b) in self.a.iter().zip(&self.b) {
-                forest.admit(a, b)?;
+        let in_use = self.resolve(solver)?;
+        self.fold_awake();
+        self.edits.everything();
+        self.requested = solver;
+        self.use_solver(in_use);
+        Ok(())
+    }
+
+    /// The solver `solver` runs on the set as it is: Direct's forest check on the way for
+    /// `Direct` and `Auto` (kept in `self.forest` when it passes).
+    fn resolve(&mut self, solver: Solver) -> Result<InUse, ConstraintError> {
+        Ok(match solver {
+            Solver::GaussSeidel => InUse::GaussSeidel,
+            Solver::Coloured => InUse::Coloured,
+            Solver::Mesh => InUse::Mesh,
+            Solver::Direct | Solver::Auto => {
+                let mut forest = ForestCheck::default();
+                let check = self
+                    .a
+                    .iter()
+                    .zip(&self.b)
+                    .try_for_each(|(&a, &b)| forest.admit(a, b));
+                match check {
+                    Ok(()) => {
+                        self.forest = forest;
+                        InUse::Direct
+                    }
+                    Err(e) if solver == Solver::Direct => return Err(e),
+                    Err(_) => InUse::Mesh,
+                }
             }
-            self.fold_awake();
-            self.forest = forest;
-            self.trees_dirty = true;
-        } else {
+        })
+    }
+
+    /// Runs `in_use` from the next substep on, dropping what the others kept.
+    fn use_solver(&mut self, in_use: InUse) {
+        if in_use != InUse::Direct {
             self.forest = ForestCheck::default();
             self.trees = TreeLayout::default();
         }
-        self.fold_awake();
-        self.edits.everything();
-        if solver != Solver::Coloured {
+        if in_use != InUse::Coloured {
             self.colours = ColourLayout::default();
         }
+        if in_use != InUse::Mesh {
+            self.mesh = None;
+        }
+        self.trees_dirty = true;
         self.colours_dirty = true;
-        self.solver = solver;
-        Ok(())
+        self.mesh_dirty = true;
+        self.solver = in_use;
     }
 
     fn check(&self, k: usize) -> Result<(), ConstraintError> {
@@ -417,28 +562,49 @@ impl DistanceConstraints {
     fn multiplier(&self, k: usize) -> f32 {
         match self.coloured_slot(k) {
             Some(s) => self.colours.lambda[s],
-            None if self.solver == Solver::Coloured => 0.0, // added since the last substep
-            None => self.lambda[k],
+            None if self.solver == InUse::Coloured => 0.0, // added since the last substep
+            None => match self.mesh_parts() {
+                Some(m) => {
+                    let (part, j) = m.part(k);
+                    part.multiplier(j)
+                }
+                None => self.lambda[k],
+            },
         }
+    }
+
+    /// The mesh solver's blocks, if they are current.
+    fn mesh_parts(&self) -> Option<&MeshParts> {
+        let current = self.solver == InUse::Mesh && !self.mesh_dirty;
+        current.then_some(self.mesh.as_deref()).flatten()
     }
 
     /// Sets the multiplier constraint `k` reports its force from.
     fn set_multiplier(&mut self, k: usize, lambda: f32) {
         match self.coloured_slot(k) {
             Some(s) => self.colours.lambda[s] = lambda,
+            None if self.mesh_parts().is_some() => {
+                let (part, j) = self.mesh.as_mut().expect("current").part_mut(k);
+                part.set_multiplier(j, lambda);
+            }
             None => self.lambda[k] = lambda,
         }
     }
 
     /// After a parameter of link `k` changed: records its ends for the world, and passes
-    /// the change on to the awake set (`apply`, with the link's index there) if the link is
-    /// in it. A sleeping link's ends wake, and the awake set is built again then.
+    /// the change on (`apply`, with the link's index there) to the mesh solver's block that
+    /// holds it and to the awake set if the link is in it. A sleeping link's ends wake, and
+    /// the awake set is built again then.
     fn edited(
         &mut self,
         k: usize,
-        apply: impl FnOnce(&mut DistanceConstraints, usize) -> Result<(), ConstraintError>,
+        apply: impl Fn(&mut DistanceConstraints, usize) -> Result<(), ConstraintError>,
     ) {
         self.edits.touch([self.a[k] as usize, self.b[k] as usize]);
+        if self.mesh_parts().is_some() {
+            let (part, j) = self.mesh.as_mut().expect("current").part_mut(k);
+            apply(part, j).expect("the value was checked");
+        }
         if let Some(awake) = &mut self.awake
             && let Some(&j) = awake.index.get(k).filter(|&&j| j != u32::MAX)
         {
@@ -466,6 +632,7 @@ impl DistanceConstraints {
         let mut links = DistanceConstraints {
             projection: self.projection,
             forces: self.forces,
+            requested: self.requested,
             solver: self.solver,
             inv_dt2: self.inv_dt2,
             ..Default::default()
@@ -478,7 +645,7 @@ impl DistanceConstraints {
                 continue;
             }
             *slot = links.len() as u32;
-            if links.solver == Solver::Direct {
+            if links.solver == InUse::Direct {
                 links
                     .forest
                     .admit(a, b)
@@ -487,7 +654,7 @@ impl DistanceConstraints {
             links.push(a, b, self.rest[k], self.stiffness[k], self.compliance[k]);
         }
         links.trees_dirty = true;
-        if self.solver == Solver::Coloured && !self.colours_dirty {
+        if self.solver == InUse::Coloured && !self.colours_dirty {
             // Filtered from the whole set's layout: the layout they would get alone,
             // without colouring them again.
             links.colours = self.colours.subset(&index);
@@ -508,7 +675,12 @@ impl DistanceConstraints {
     pub fn set_forces(&mut self, on: bool) {
         self.forces = on;
         if let Some(awake) = &mut self.awake {
-            awake.links.forces = on;
+            awake.links.set_forces(on);
+        }
+        if let Some(mesh) = &mut self.mesh {
+            for block in mesh.blocks_mut() {
+                block.set_forces(on);
+            }
         }
     }
 
@@ -523,7 +695,7 @@ impl DistanceConstraints {
 
     /// The slot of constraint `k` in the coloured layout, if that layout is current.
     fn coloured_slot(&self, k: usize) -> Option<usize> {
-        let current = self.solver == Solver::Coloured && !self.colours_dirty;
+        let current = self.solver == InUse::Coloured && !self.colours_dirty;
         current
             .then(|| self.colours.slot_of.get(k).map(|&s| s as usize))
             .flatten()
@@ -533,7 +705,7 @@ impl DistanceConstraints {
     /// constraints lie in runs the vector path covers (the rest are gathered one by one).
     /// `None` for the other solvers, or before the first step after an edit.
     pub fn colouring(&self) -> Option<(usize, usize)> {
-        let current = self.solver == Solver::Coloured && !self.colours_dirty;
+        let current = self.solver == InUse::Coloured && !self.colours_dirty;
         current.then(|| (self.colours.batches.len(), self.colours.run_slots()))
     }
 
@@ -601,6 +773,71 @@ impl DistanceConstraints {
             dy[j] = dyj;
             last = (j, dxj, dyj);
         }
+    }
+}
+
+impl DistanceConstraints {
+    /// The direct solver's elimination order, after a structural edit.
+    fn lay_out_trees(&mut self) {
+        self.trees = layout(&self.a, &self.b);
+        self.scratch.resize(&self.trees);
+        self.trees_dirty = false;
+    }
+
+    /// The mesh solver's blocks, grown again from the pins after a structural edit or when
+    /// the pins changed (only then does it allocate).
+    /// `check_pins` looks at the pins too (once a substep; `solve` does not).
+    fn current_mesh(&mut self, points: &PointsMut<'_>, check_pins: bool) -> &mut MeshParts {
+        let stale = match &self.mesh {
+            Some(m) if !self.mesh_dirty => check_pins && PinKey::of(&m.nodes, points) != m.pins,
+            _ => true,
+        };
+        if stale {
+            let mesh = self.grow_mesh(points);
+            self.mesh = Some(Box::new(mesh));
+            self.mesh_dirty = false;
+        }
+        self.mesh.as_mut().expect("just built")
+    }
+
+    /// Splits the set into a breadth-first spanning forest grown from the pinned points,
+    /// the links that close its loops and the parts without a pin ([`crate::mesh::blocks`]).
+    fn grow_mesh(&self, points: &PointsMut<'_>) -> MeshParts {
+        use crate::mesh::Block;
+        let pinned = |p: usize| points.inv_mass(p) == 0.0;
+        let (blocks, nodes) = crate::mesh::blocks(&self.a, &self.b, pinned);
+        let block = |solver: Solver, in_use: InUse| DistanceConstraints {
+            projection: self.projection,
+            forces: self.forces,
+            inv_dt2: self.inv_dt2,
+            requested: solver,
+            solver: in_use,
+            ..Default::default()
+        };
+        let mut mesh = MeshParts {
+            forest: block(Solver::Direct, InUse::Direct),
+            others: block(Solver::Coloured, InUse::Coloured),
+            free: block(Solver::GaussSeidel, InUse::GaussSeidel),
+            place: Vec::with_capacity(self.len()),
+            pins: PinKey::of(&nodes, points),
+            nodes,
+        };
+        for (k, &block) in blocks.iter().enumerate() {
+            let (a, b) = (self.a[k], self.b[k]);
+            let (part, tag) = match block {
+                Block::Forest => (&mut mesh.forest, 0),
+                Block::Loop => (&mut mesh.others, 1),
+                Block::Free => (&mut mesh.free, 2),
+            };
+            mesh.place.push(part.len() as u32 | tag << BLOCK_SHIFT);
+            if block == Block::Forest {
+                part.forest
+                    .admit(a, b)
+                    .expect("a spanning forest is a forest");
+            }
+            part.push(a, b, self.rest[k], self.stiffness[k], self.compliance[k]);
+        }
+        mesh
     }
 }
 
@@ -673,6 +910,10 @@ impl DistanceConstraints {
         let trees = std::mem::take(&mut self.trees);
         let steps = if MODE == PBD { 1 } else { MAX_NEWTON_STEPS };
         for t in 0..trees.start.len() - 1 {
+            if MODE != SHAKE && trees.path[t] {
+                self.chain_newton::<MODE>(&mut sc, &trees, t, points, inv_dt2, steps);
+                continue;
+            }
             // The worst residual before the last step, if that step was along the start
             // directions and so still has to prove itself.
             let mut unproven: Option<f32> = None;
@@ -704,6 +945,109 @@ impl DistanceConstraints {
         }
         self.trees = trees;
         self.scratch = sc;
+    }
+
+    /// Up to `steps` Newton steps on chain `t` (PBD or XPBD), each two passes along it: the
+    /// first measures every link and eliminates as it goes (the Thomas algorithm on the
+    /// symmetric tridiagonal system, the coupling of links `q - 1` and `q` being
+    /// `-w (n_(q-1) . n_q)` at the point they share), the second substitutes back and moves
+    /// each point once. Stops, as the general path does, once the chain holds, or leaves it
+    /// as it is if a pivot vanished or the step is not finite.
+    fn chain_newton<const MODE: u8>(
+        &mut self,
+        sc: &mut TreeScratch,
+        trees: &TreeLayout,
+        t: usize,
+        points: &mut PointsMut<'_>,
+        inv_dt2: f32,
+        steps: usize,
+    ) {
+        let links = trees.tree_links(t);
+        let chain = trees.chain(t);
+        let n = links.len();
+        let p = points.parts();
+        let (sx, sy, w) = (p.start_x, p.start_y, p.inv_mass);
+        let (dx, dy) = (p.disp_x, p.disp_y);
+        let (unit, off) = (&mut sc.unit[..n], &mut sc.upper[..n]);
+        let (inv_pivot, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
+        for _ in 0..steps {
+            let (mut holds, mut regular) = (MODE != PBD, true);
+            let (mut prev_n, mut prev_inv, mut prev_r) = ([0.0f32; 2], 0.0f32, 0.0f32);
+            for q in 0..n {
+                let k = links[q].constraint as usize;
+                let (i, j) = (chain[q] as usize, chain[q + 1] as usize);
+                let ex = (sx[j] - sx[i]) + (dx[j] - dx[i]);
+                let ey = (sy[j] - sy[i]) + (dy[j] - dy[i]);
+                let len = (ex * ex + ey * ey).sqrt();
+                let (wi, wj) = (w[i], w[j]);
+                let (nq, diag, r) = if wi + wj > 0.0 && len > MIN_LENGTH {
+                    let (rest, lambda) = (self.rest[k], self.lambda[k]);
+                    let alpha = if MODE == PBD {
+                        0.0
+                    } else {
+                        self.compliance[k] * inv_dt2
+                    };
+                    let c = len - rest;
+                    if MODE != PBD {
+                        // As `measure`: below a few ulps of the coordinates a residual is
+                        // rounding, not error.
+                        let (px, py) = (sx[i] + dx[i], sy[i] + dy[i]);
+                        let scale = px.abs().max(py.abs()).max(rest);
+                        let floor =
+                            DIRECT_TOLERANCE * rest.max(MIN_LENGTH) + 8.0 * f32::EPSILON * scale;
+                        holds &= (c + alpha * lambda).abs() <= floor;
+                    }
+                    let inv_len = 1.0 / len;
+                    (
+                        [ex * inv_len, ey * inv_len],
+                        wi + wj + alpha,
+                        -c - alpha * lambda,
+                    )
+                } else {
+                    ([0.0; 2], 1.0, 0.0) // solves to zero
+                };
+                let o = -wi * dot(prev_n, nq);
+                let pivot = diag - o * o * prev_inv;
+                let r = r - o * prev_inv * prev_r;
+                regular &= pivot.abs() > f32::MIN_POSITIVE; // false for NaN too
+                let inv = 1.0 / pivot;
+                (unit[q], off[q], inv_pivot[q], rhs[q]) = (nq, o, inv, r);
+                (prev_n, prev_inv, prev_r) = (nq, inv, r);
+            }
+            if holds || !regular {
+                return;
+            }
+            let (mut next, mut finite) = (0.0f32, true);
+            for q in (0..n).rev() {
+                let coupling = if q + 1 < n { off[q + 1] * next } else { 0.0 };
+                next = (rhs[q] - coupling) * inv_pivot[q];
+                rhs[q] = next;
+                finite &= next.is_finite();
+            }
+            if !finite {
+                return;
+            }
+            // Point q takes link q - 1's correction and gives link q's.
+            let mut prev = [0.0f32; 2];
+            for q in 0..=n {
+                let cur = if q < n {
+                    let k = links[q].constraint as usize;
+                    let dl = if MODE == PBD {
+                        self.stiffness[k] * rhs[q]
+                    } else {
+                        rhs[q]
+                    };
+                    self.lambda[k] += dl;
+                    [unit[q][0] * dl, unit[q][1] * dl]
+                } else {
+                    [0.0; 2]
+                };
+                let i = chain[q] as usize;
+                dx[i] += w[i] * (prev[0] - cur[0]);
+                dy[i] += w[i] * (prev[1] - cur[1]);
+                prev = cur;
+            }
+        }
     }
 
     /// Measures tree `t`: fills the offsets and lengths of `sc`, and returns the worst
@@ -985,7 +1329,15 @@ impl Stage for DistanceConstraints {
         if let Some(awake) = &mut self.awake {
             return awake.links.begin_substep(points, ctx);
         }
-        if self.solver == Solver::Coloured {
+        if self.solver == InUse::Mesh {
+            for block in self.current_mesh(points, true).blocks_mut() {
+                if block.has_work() {
+                    block.begin_substep(points, ctx);
+                }
+            }
+            return;
+        }
+        if self.solver == InUse::Coloured {
             if self.colours_dirty {
                 // Only after an edit: steady stepping allocates nothing.
                 self.colours = ColourLayout::build(
@@ -1002,10 +1354,8 @@ impl Stage for DistanceConstraints {
             return;
         }
         self.lambda.fill(0.0);
-        if self.solver == Solver::Direct && self.trees_dirty {
-            self.trees = layout(&self.a, &self.b);
-            self.scratch.resize(&self.trees);
-            self.trees_dirty = false;
+        if self.solver == InUse::Direct && self.trees_dirty {
+            self.lay_out_trees();
         }
         if self.projection == Projection::Shake {
             // SHAKE corrects along the gradients at the start of the substep.
@@ -1028,14 +1378,26 @@ impl Stage for DistanceConstraints {
             return awake.links.solve(points, ctx);
         }
         let h2 = ctx.inv_dt2;
+        if self.solver == InUse::Direct && self.trees_dirty {
+            self.lay_out_trees(); // solved before any substep began
+        }
         match (self.solver, self.projection) {
-            (Solver::GaussSeidel, Projection::Pbd) => self.sweep::<PBD>(points, h2),
-            (Solver::GaussSeidel, Projection::Xpbd) => self.sweep::<XPBD>(points, h2),
-            (Solver::GaussSeidel, Projection::Shake) => self.sweep::<SHAKE>(points, h2),
-            (Solver::Direct, Projection::Pbd) => self.direct::<PBD>(points, h2),
-            (Solver::Direct, Projection::Xpbd) => self.direct::<XPBD>(points, h2),
-            (Solver::Direct, Projection::Shake) => self.direct::<SHAKE>(points, h2),
-            (Solver::Coloured, p) => self.colours.sweep(points, p, ctx, self.forces, 1),
+            (InUse::GaussSeidel, Projection::Pbd) => self.sweep::<PBD>(points, h2),
+            (InUse::GaussSeidel, Projection::Xpbd) => self.sweep::<XPBD>(points, h2),
+            (InUse::GaussSeidel, Projection::Shake) => self.sweep::<SHAKE>(points, h2),
+            (InUse::Direct, Projection::Pbd) => self.direct::<PBD>(points, h2),
+            (InUse::Direct, Projection::Xpbd) => self.direct::<XPBD>(points, h2),
+            (InUse::Direct, Projection::Shake) => self.direct::<SHAKE>(points, h2),
+            (InUse::Coloured, p) => self.colours.sweep(points, p, ctx, self.forces, 1),
+            (InUse::Mesh, _) => {
+                // The forest, which carries the load to the pins, then the links that close
+                // loops (see `crate::mesh` for why in this order), then the free parts.
+                for block in self.current_mesh(points, false).blocks_mut() {
+                    if block.has_work() {
+                        block.solve(points, ctx);
+                    }
+                }
+            }
         }
     }
 
@@ -1045,7 +1407,7 @@ impl Stage for DistanceConstraints {
         if let Some(awake) = &mut self.awake {
             return awake.links.solve_iterations(points, ctx, iterations);
         }
-        if self.solver != Solver::Coloured {
+        if self.solver != InUse::Coloured {
             for k in 0..iterations {
                 self.solve(points, &ctx.at(ctx.substep, ctx.iteration + k));
             }
