@@ -13,10 +13,22 @@ fn world(substeps: u32, iterations: u32) -> World {
 
 /// A rope hanging straight down from a pinned top, at rest with every link at its rest
 /// length, left to settle under gravity; returns the worst relative stretch of any link.
+/// Solved by Gauss-Seidel on purpose: these tests measure how it converges. The default
+/// solver holds the rope exactly (`the_default_solver_holds_a_hanging_rope_exactly`).
 fn hanging_rope_stretch(substeps: u32, iterations: u32, projection: Projection) -> f32 {
+    hanging_rope_stretch_with(substeps, iterations, projection, LinkSolver::GaussSeidel)
+}
+
+fn hanging_rope_stretch_with(
+    substeps: u32,
+    iterations: u32,
+    projection: Projection,
+    solver: LinkSolver,
+) -> f32 {
     let mut w = world(substeps, iterations);
     w.set_damping(Damping::from_rate(2.0).unwrap());
     let links = w.add_stage(DistanceConstraints::new(projection)).unwrap();
+    w.edit_stage(links, |d, _| d.set_solver(solver)).unwrap();
     let rope = scene::rope(
         &mut w,
         links,
@@ -30,6 +42,17 @@ fn hanging_rope_stretch(substeps: u32, iterations: u32, projection: Projection) 
     rope.links
         .map(|k| d.length(w.points(), k).unwrap() / d.rest_length(k).unwrap() - 1.0)
         .fold(0.0f32, |m, e| m.max(e.abs()))
+}
+
+#[test]
+fn the_default_solver_holds_a_hanging_rope_exactly() {
+    let worst = hanging_rope_stretch_with(1, 1, Projection::Xpbd, LinkSolver::Auto);
+    let gauss_seidel = hanging_rope_stretch(1, 1, Projection::Xpbd);
+    assert!(worst < 1e-5, "stretched by {worst} at 1 x 1");
+    assert!(
+        gauss_seidel > 1e3 * worst,
+        "Gauss-Seidel stretched by {gauss_seidel}"
+    );
 }
 
 #[test]

@@ -9,6 +9,7 @@ mod constraints;
 mod degenerate;
 mod ik;
 mod integration;
+mod mesh;
 mod parallel;
 mod sleep;
 mod world;
