@@ -848,6 +848,15 @@ const MAX_NEWTON_STEPS: usize = 4;
 /// rest length (the XPBD residual `C + alpha~ lambda`, for compliant links).
 const DIRECT_TOLERANCE: f32 = 1e-6;
 
+/// The residual (m) below which the direct solver counts a link of rest length `rest`, one
+/// of whose ends is at `at`, as holding: [`DIRECT_TOLERANCE`] of its length, or a few ulps
+/// of the coordinates, below which a residual is rounding, not error.
+#[inline]
+fn holds_within(rest: f32, at: Vec2) -> f32 {
+    let scale = at.x.abs().max(at.y.abs()).max(rest);
+    DIRECT_TOLERANCE * rest.max(MIN_LENGTH) + 8.0 * f32::EPSILON * scale
+}
+
 /// Scratch of the direct solver, sized once per edit.
 #[derive(Debug, Clone, Default)]
 struct TreeScratch {
@@ -989,13 +998,8 @@ impl DistanceConstraints {
                     };
                     let c = len - rest;
                     if MODE != PBD {
-                        // As `measure`: below a few ulps of the coordinates a residual is
-                        // rounding, not error.
-                        let (px, py) = (sx[i] + dx[i], sy[i] + dy[i]);
-                        let scale = px.abs().max(py.abs()).max(rest);
-                        let floor =
-                            DIRECT_TOLERANCE * rest.max(MIN_LENGTH) + 8.0 * f32::EPSILON * scale;
-                        holds &= (c + alpha * lambda).abs() <= floor;
+                        let at = Vec2::new(sx[i] + dx[i], sy[i] + dy[i]);
+                        holds &= (c + alpha * lambda).abs() <= holds_within(rest, at);
                     }
                     let inv_len = 1.0 / len;
                     (
@@ -1080,12 +1084,7 @@ impl DistanceConstraints {
                     f32::INFINITY
                 });
                 let xpbd = (c + self.compliance[k] * inv_dt2 * self.lambda[k]).abs();
-                // Below a few ulps of the coordinates a residual is rounding, not error.
-                let pa = points.position(a);
-                let scale = pa.x.abs().max(pa.y.abs()).max(self.rest[k]);
-                let floor =
-                    DIRECT_TOLERANCE * self.rest[k].max(MIN_LENGTH) + 8.0 * f32::EPSILON * scale;
-                holds &= xpbd <= floor;
+                holds &= xpbd <= holds_within(self.rest[k], points.position(a));
             }
         }
         (worst, holds)
