@@ -136,7 +136,16 @@ pub(crate) struct TreeLayout {
     /// branches.
     pub chain: Vec<u32>,
     pub chain_start: Vec<u32>,
+    /// The chains in groups of up to [`CHAIN_LANES`], longest first, for solving side by
+    /// side: each entry a tree index, `u32::MAX` for an empty lane.
+    pub chain_groups: Vec<[u32; CHAIN_LANES]>,
 }
+
+/// How many chains the direct solver's chain kernel takes side by side. The Thomas
+/// elimination of one chain is a serial run of divisions, each waiting on the last; four
+/// independent chains in flight keep the divider busy instead (trees share no point, so
+/// the order they are solved in changes nothing).
+pub(crate) const CHAIN_LANES: usize = 4;
 
 /// The links `a[k]`-`b[k]` at each point, in link order (CSR): point `p`'s are
 /// `incident[start[p]..start[p + 1]]`, for every point up to the largest index named.
@@ -300,6 +309,18 @@ pub(crate) fn layout(a: &[u32], b: &[u32]) -> TreeLayout {
     }
     out.star_start.push(out.star.len() as u32);
     out.block_start.push(blocks);
+    let mut chains: Vec<u32> = (0..out.path.len() as u32)
+        .filter(|&t| out.path[t as usize])
+        .collect();
+    chains.sort_by_key(|&t| std::cmp::Reverse(out.tree_links(t as usize).len()));
+    out.chain_groups = chains
+        .chunks(CHAIN_LANES)
+        .map(|group| {
+            let mut lanes = [u32::MAX; CHAIN_LANES];
+            lanes[..group.len()].copy_from_slice(group);
+            lanes
+        })
+        .collect();
     out
 }
 

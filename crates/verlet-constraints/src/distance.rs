@@ -32,9 +32,10 @@ use verlet_core::math::solve_tridiagonal;
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::Projection;
-use crate::chain::{ForestCheck, Solver, TreeLayout, TreeLink, layout};
+use crate::chain::{CHAIN_LANES, ForestCheck, Solver, TreeLayout, TreeLink, layout};
 use crate::colour::{ColourLayout, Param};
 use crate::error::ConstraintError;
+use crate::lanes::{F4, M4};
 
 /// Below this length (m) two points are treated as coincident: no direction, no correction.
 pub(crate) const MIN_LENGTH: f32 = 1e-9;
@@ -842,19 +843,34 @@ impl DistanceConstraints {
 }
 
 /// The most Newton steps the direct solver takes on one tree per solver iteration.
-const MAX_NEWTON_STEPS: usize = 4;
+///
+/// Newton converges quadratically only once the residual is within about
+/// `1 / (|J^+| |C''|)`, and on a long chain that radius is small: the pseudo-inverse grows
+/// with the number of links and the curvature of a link is `1 / rest`. A 127-link chain
+/// swinging at one 60 Hz substep starts each substep far outside it and needs 5 to 16
+/// steps there; capped at 4 it kept a third of its error each substep and ended stretched
+/// 31 times its length, at 16 it holds to 2.5 % (`cargo run --release --example curtain`).
+/// Steps stop as soon as the tree holds, so a chain near rest still takes one or two.
+const MAX_NEWTON_STEPS: usize = 16;
 
 /// The direct solver stops stepping a tree once every link is within this fraction of its
 /// rest length (the XPBD residual `C + alpha~ lambda`, for compliant links).
 const DIRECT_TOLERANCE: f32 = 1e-6;
 
 /// The residual (m) below which the direct solver counts a link of rest length `rest`, one
-/// of whose ends is at `at`, as holding: [`DIRECT_TOLERANCE`] of its length, or a few ulps
-/// of the coordinates, below which a residual is rounding, not error.
-#[inline]
-fn holds_within(rest: f32, at: Vec2) -> f32 {
-    let scale = at.x.abs().max(at.y.abs()).max(rest);
-    DIRECT_TOLERANCE * rest.max(MIN_LENGTH) + 8.0 * f32::EPSILON * scale
+/// of whose ends is at `(at_x, at_y)`, as holding, lane by lane: [`DIRECT_TOLERANCE`] of
+/// its length, or a few ulps of the coordinates, below which a residual is rounding, not
+/// error.
+#[inline(always)]
+fn holds_within(rest: F4, at_x: F4, at_y: F4) -> F4 {
+    let scale = at_x.abs().max(at_y.abs()).max(rest);
+    F4::splat(DIRECT_TOLERANCE) * rest.max(F4::splat(MIN_LENGTH))
+        + F4::splat(8.0 * f32::EPSILON) * scale
+}
+
+/// [`holds_within`] for one link.
+fn holds_within_one(rest: f32, at: Vec2) -> f32 {
+    holds_within(F4::splat(rest), F4::splat(at.x), F4::splat(at.y)).0[0]
 }
 
 /// Scratch of the direct solver, sized once per edit.
@@ -876,6 +892,35 @@ struct TreeScratch {
     /// For a chain: link `q`'s couplings to link `q + 1` (its row) and back (its column).
     upper: Vec<f32>,
     lower: Vec<f32>,
+    /// The chain kernel's rows: point `q` and link `q` of chains side by side.
+    chains: Vec<ChainRow>,
+}
+
+/// Point `q` and link `q` (from point `q` to point `q + 1`) of up to [`CHAIN_LANES`]
+/// chains solved side by side, one chain per lane ([`DistanceConstraints::chain_newton`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct ChainRow {
+    /// The point: start, displacement, inverse mass, and the lanes that have one.
+    sx: F4,
+    sy: F4,
+    dx: F4,
+    dy: F4,
+    w: F4,
+    point: M4,
+    /// The link: rest length, compliance over `h^2`, multiplier, PBD stiffness, and the
+    /// lanes that have one.
+    rest: F4,
+    alpha: F4,
+    lambda: F4,
+    stiffness: F4,
+    link: M4,
+    /// Per Newton step: its unit direction, its coupling to link `q - 1`, its inverse
+    /// pivot, and its right-hand side, then its solution.
+    ux: F4,
+    uy: F4,
+    off: F4,
+    inv: F4,
+    rhs: F4,
 }
 
 impl TreeScratch {
@@ -894,6 +939,7 @@ impl TreeScratch {
         self.unit.resize(links, [0.0; 2]);
         self.along.resize(links, [0.0; 2]);
         self.block.resize(trees.blocks(), 0.0);
+        self.chains.resize(links + 1, ChainRow::default());
     }
 }
 
@@ -905,9 +951,10 @@ fn dot(x: [f32; 2], y: [f32; 2]) -> f32 {
 impl DistanceConstraints {
     /// Newton steps on every chain and tree at once (see [`crate::chain`]).
     ///
-    /// PBD takes one step per iteration (its stiffness is defined per step). XPBD and
-    /// SHAKE take steps until the tree holds, [`MAX_NEWTON_STEPS`] at most: a light
-    /// skeleton carrying heavy weights is stiff, and left half-solved it gains energy.
+    /// XPBD, SHAKE and rigid PBD (every link of stiffness 1) take steps until the tree
+    /// holds, [`MAX_NEWTON_STEPS`] at most: a light skeleton carrying heavy weights is
+    /// stiff, and left half-solved it gains energy. A softer PBD tree takes one step per
+    /// iteration, its stiffness being defined per step.
     ///
     /// SHAKE steps along the start-of-substep directions. When links turn far within one
     /// substep that system may have no solution near the current positions and Newton would
@@ -917,12 +964,17 @@ impl DistanceConstraints {
     fn direct<const MODE: u8>(&mut self, points: &mut PointsMut<'_>, inv_dt2: f32) {
         let mut sc = std::mem::take(&mut self.scratch);
         let trees = std::mem::take(&mut self.trees);
-        let steps = if MODE == PBD { 1 } else { MAX_NEWTON_STEPS };
+        if MODE != SHAKE {
+            for group in &trees.chain_groups {
+                self.chain_newton::<MODE>(&mut sc.chains, &trees, group, points, inv_dt2);
+            }
+        }
         for t in 0..trees.start.len() - 1 {
             if MODE != SHAKE && trees.path[t] {
-                self.chain_newton::<MODE>(&mut sc, &trees, t, points, inv_dt2, steps);
-                continue;
+                continue; // solved above
             }
+            let converge = MODE != PBD || self.rigid_tree(&trees, t);
+            let steps = if converge { MAX_NEWTON_STEPS } else { 1 };
             // The worst residual before the last step, if that step was along the start
             // directions and so still has to prove itself.
             let mut unproven: Option<f32> = None;
@@ -932,6 +984,7 @@ impl DistanceConstraints {
                     break;
                 }
                 let (worst, holds) = self.measure::<MODE>(&mut sc, &trees, t, points, inv_dt2);
+                let holds = holds && converge;
                 let mut start_dirs = MODE == SHAKE;
                 if let Some(before) = unproven.take() {
                     if worst > before {
@@ -956,108 +1009,165 @@ impl DistanceConstraints {
         self.scratch = sc;
     }
 
-    /// Up to `steps` Newton steps on chain `t` (PBD or XPBD), each two passes along it: the
-    /// first measures every link and eliminates as it goes (the Thomas algorithm on the
-    /// symmetric tridiagonal system, the coupling of links `q - 1` and `q` being
-    /// `-w (n_(q-1) . n_q)` at the point they share), the second substitutes back and moves
-    /// each point once. Stops, as the general path does, once the chain holds, or leaves it
-    /// as it is if a pivot vanished or the step is not finite.
+    /// Up to `steps` Newton steps on each of the chains `group` names (PBD or XPBD; up to
+    /// [`CHAIN_LANES`] trees, `u32::MAX` for an empty lane), each step two passes along a
+    /// chain: the first measures every link and eliminates as it goes (the Thomas
+    /// algorithm on the symmetric tridiagonal system, the coupling of links `q - 1` and `q`
+    /// being `-w (n_(q-1) . n_q)` at the point they share), the second substitutes back and
+    /// moves each point once. A chain stops, as the general path does, once it holds, and
+    /// is left as it is if a pivot vanished or its step is not finite.
+    ///
+    /// The chains are copied into `rows` first, link `q` of each chain side by side in row
+    /// `q`, stepped there in the four lanes of [`F4`] and copied back: the steps then run
+    /// on a few kilobytes of contiguous memory, however the chains' points are scattered,
+    /// and the chains' serial runs of divisions go through the divider together. Each
+    /// lane's arithmetic is what one chain's would be alone, so the bits do not depend on
+    /// which chains share a group.
     fn chain_newton<const MODE: u8>(
         &mut self,
-        sc: &mut TreeScratch,
+        rows: &mut [ChainRow],
         trees: &TreeLayout,
-        t: usize,
+        group: &[u32; CHAIN_LANES],
         points: &mut PointsMut<'_>,
         inv_dt2: f32,
-        steps: usize,
     ) {
-        let links = trees.tree_links(t);
-        let chain = trees.chain(t);
-        let n = links.len();
         let p = points.parts();
-        let (sx, sy, w) = (p.start_x, p.start_y, p.inv_mass);
-        let (dx, dy) = (p.disp_x, p.disp_y);
-        let (unit, off) = (&mut sc.unit[..n], &mut sc.upper[..n]);
-        let (inv_pivot, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
-        for _ in 0..steps {
-            let (mut holds, mut regular) = (MODE != PBD, true);
-            let (mut prev_n, mut prev_inv, mut prev_r) = ([0.0f32; 2], 0.0f32, 0.0f32);
-            for q in 0..n {
-                let k = links[q].constraint as usize;
-                let (i, j) = (chain[q] as usize, chain[q + 1] as usize);
-                let ex = (sx[j] - sx[i]) + (dx[j] - dx[i]);
-                let ey = (sy[j] - sy[i]) + (dy[j] - dy[i]);
-                let len = (ex * ex + ey * ey).sqrt();
-                let (wi, wj) = (w[i], w[j]);
-                let (nq, diag, r) = if wi + wj > 0.0 && len > MIN_LENGTH {
-                    let (rest, lambda) = (self.rest[k], self.lambda[k]);
-                    let alpha = if MODE == PBD {
-                        0.0
-                    } else {
-                        self.compliance[k] * inv_dt2
-                    };
-                    let c = len - rest;
-                    if MODE != PBD {
-                        let at = Vec2::new(sx[i] + dx[i], sy[i] + dy[i]);
-                        holds &= (c + alpha * lambda).abs() <= holds_within(rest, at);
-                    }
-                    let inv_len = 1.0 / len;
-                    (
-                        [ex * inv_len, ey * inv_len],
-                        wi + wj + alpha,
-                        -c - alpha * lambda,
-                    )
+        let (mut n, mut links, mut chain) = ([0usize; 4], [&[][..]; 4], [&[][..]; 4]);
+        for (l, &t) in group.iter().enumerate() {
+            if t != u32::MAX {
+                links[l] = trees.tree_links(t as usize);
+                chain[l] = trees.chain(t as usize);
+                n[l] = links[l].len();
+            }
+        }
+        let longest = n.iter().copied().max().unwrap_or(0);
+        let rows = &mut rows[..=longest];
+        let mut rigid = [MODE != PBD; 4];
+        for (q, row) in rows.iter_mut().enumerate() {
+            let (mut point, mut link) = ([false; 4], [false; 4]);
+            for l in 0..4 {
+                point[l] = n[l] > 0 && q <= n[l];
+                link[l] = q < n[l];
+                let i = if point[l] { chain[l][q] as usize } else { 0 };
+                let pick = |v: &[f32]| if point[l] { v[i] } else { 0.0 };
+                row.sx.0[l] = pick(p.start_x);
+                row.sy.0[l] = pick(p.start_y);
+                row.dx.0[l] = pick(p.disp_x);
+                row.dy.0[l] = pick(p.disp_y);
+                row.w.0[l] = pick(p.inv_mass);
+                let k = if link[l] {
+                    links[l][q].constraint as usize
                 } else {
-                    ([0.0; 2], 1.0, 0.0) // solves to zero
+                    0
                 };
-                let o = -wi * dot(prev_n, nq);
+                let pick = |v: &[f32]| if link[l] { v[k] } else { 0.0 };
+                row.rest.0[l] = pick(&self.rest);
+                row.lambda.0[l] = pick(&self.lambda);
+                row.stiffness.0[l] = pick(&self.stiffness);
+                if MODE == PBD && link[l] && q == 0 {
+                    rigid[l] = self.rigid_tree(trees, group[l] as usize);
+                }
+                row.alpha.0[l] = if MODE == PBD {
+                    0.0
+                } else {
+                    pick(&self.compliance) * inv_dt2
+                };
+            }
+            (row.point, row.link) = (M4::from_bools(point), M4::from_bools(link));
+        }
+        let zero = F4::splat(0.0);
+        let mut active = M4::from_bools(n.map(|n| n > 0));
+        // The lanes that step until they hold: all for XPBD, the rigid chains for PBD (a
+        // softer PBD chain takes one step, its stiffness being defined per step).
+        let converge = M4::from_bools(rigid);
+        for _ in 0..MAX_NEWTON_STEPS {
+            let mut holds = converge;
+            let mut regular = M4::from_bools([true; 4]);
+            let (mut prev_x, mut prev_y, mut prev_inv, mut prev_r) = (zero, zero, zero, zero);
+            for q in 0..longest {
+                let (head, tail) = rows.split_at_mut(q + 1);
+                let (a, b) = (&mut head[q], &tail[0]);
+                let ex = (b.sx - a.sx) + (b.dx - a.dx);
+                let ey = (b.sy - a.sy) + (b.dy - a.dy);
+                let len = (ex * ex + ey * ey).sqrt();
+                let live = a.link & (a.w + b.w).gt(zero) & len.gt(F4::splat(MIN_LENGTH));
+                let c = len - a.rest;
+                let residual = c + a.alpha * a.lambda;
+                let within = holds_within(a.rest, a.sx + a.dx, a.sy + a.dy);
+                holds = holds & (!live | residual.abs().le(within));
+                let inv_len = F4::splat(1.0) / len;
+                // A dead row solves to zero.
+                let nx = F4::select(live, ex * inv_len, zero);
+                let ny = F4::select(live, ey * inv_len, zero);
+                let diag = F4::select(live, a.w + b.w + a.alpha, F4::splat(1.0));
+                let r = F4::select(live, -c - a.alpha * a.lambda, zero);
+                let o = -a.w * (prev_x * nx + prev_y * ny);
                 let pivot = diag - o * o * prev_inv;
                 let r = r - o * prev_inv * prev_r;
-                regular &= pivot.abs() > f32::MIN_POSITIVE; // false for NaN too
-                let inv = 1.0 / pivot;
-                (unit[q], off[q], inv_pivot[q], rhs[q]) = (nq, o, inv, r);
-                (prev_n, prev_inv, prev_r) = (nq, inv, r);
+                // False for NaN too.
+                regular = regular & (!a.link | pivot.abs().gt(F4::splat(f32::MIN_POSITIVE)));
+                let inv = F4::splat(1.0) / pivot;
+                (a.ux, a.uy, a.off, a.inv, a.rhs) = (nx, ny, o, inv, r);
+                (prev_x, prev_y, prev_inv, prev_r) = (nx, ny, inv, r);
             }
-            if holds || !regular {
-                return;
+            active = active & !holds & regular;
+            if !active.any() {
+                break;
             }
-            let (mut next, mut finite) = (0.0f32, true);
-            for q in (0..n).rev() {
-                let coupling = if q + 1 < n { off[q + 1] * next } else { 0.0 };
-                next = (rhs[q] - coupling) * inv_pivot[q];
-                rhs[q] = next;
-                finite &= next.is_finite();
+            let (mut next, mut finite) = (zero, M4::from_bools([true; 4]));
+            for q in (0..longest).rev() {
+                let coupling = F4::select(rows[q + 1].link, rows[q + 1].off * next, zero);
+                let row = &mut rows[q];
+                next = F4::select(row.link, (row.rhs - coupling) * row.inv, zero);
+                row.rhs = next;
+                finite = finite & (!row.link | F4::splat(f32::INFINITY).gt(next.abs()));
             }
-            if !finite {
-                return;
-            }
+            active = active & finite;
             // Point q takes link q - 1's correction and gives link q's.
-            let mut prev = [0.0f32; 2];
-            for q in 0..=n {
-                let cur = if q < n {
-                    let k = links[q].constraint as usize;
-                    let dl = if MODE == PBD {
-                        self.stiffness[k] * rhs[q]
-                    } else {
-                        rhs[q]
-                    };
-                    self.lambda[k] += dl;
-                    [unit[q][0] * dl, unit[q][1] * dl]
+            let (mut prev_x, mut prev_y) = (zero, zero);
+            for row in rows.iter_mut() {
+                let (link, point) = (row.link & active, row.point & active);
+                let dl = if MODE == PBD {
+                    row.stiffness * row.rhs
                 } else {
-                    [0.0; 2]
+                    row.rhs
                 };
-                let i = chain[q] as usize;
-                dx[i] += w[i] * (prev[0] - cur[0]);
-                dy[i] += w[i] * (prev[1] - cur[1]);
-                prev = cur;
+                row.lambda = F4::select(link, row.lambda + dl, row.lambda);
+                let (cur_x, cur_y) = (
+                    F4::select(link, row.ux * dl, zero),
+                    F4::select(link, row.uy * dl, zero),
+                );
+                row.dx = F4::select(point, row.dx + row.w * (prev_x - cur_x), row.dx);
+                row.dy = F4::select(point, row.dy + row.w * (prev_y - cur_y), row.dy);
+                (prev_x, prev_y) = (cur_x, cur_y);
+            }
+            // A chain that does not converge took its one step.
+            active = active & converge;
+        }
+        for l in (0..4).filter(|&l| n[l] > 0) {
+            for (q, row) in rows[..=n[l]].iter().enumerate() {
+                let i = chain[l][q] as usize;
+                (p.disp_x[i], p.disp_y[i]) = (row.dx.0[l], row.dy.0[l]);
+                if q < n[l] {
+                    self.lambda[links[l][q].constraint as usize] = row.lambda.0[l];
+                }
             }
         }
     }
 
+    /// Whether every link of tree `t` has PBD stiffness 1: a rigid PBD tree is stepped
+    /// until it holds, as XPBD is.
+    fn rigid_tree(&self, trees: &TreeLayout, t: usize) -> bool {
+        let links = trees.tree_links(t);
+        links
+            .iter()
+            .all(|e| self.stiffness[e.constraint as usize] == 1.0)
+    }
+
     /// Measures tree `t`: fills the offsets and lengths of `sc`, and returns the worst
-    /// residual `|len - rest|` and whether the tree holds (XPBD and SHAKE only: every
-    /// residual `C + alpha~ lambda` within [`DIRECT_TOLERANCE`] of its rest length, or at
-    /// the `f32` rounding floor of its coordinates).
+    /// residual `|len - rest|` and whether the tree holds: every residual
+    /// `C + alpha~ lambda` (`C` for PBD) within [`DIRECT_TOLERANCE`] of its rest length, or
+    /// at the `f32` rounding floor of its coordinates.
     fn measure<const MODE: u8>(
         &self,
         sc: &mut TreeScratch,
@@ -1067,7 +1177,7 @@ impl DistanceConstraints {
         inv_dt2: f32,
     ) -> (f32, bool) {
         let links = trees.tree_links(t);
-        let (mut worst, mut holds) = (0.0f32, MODE != PBD);
+        let (mut worst, mut holds) = (0.0f32, true);
         for (q, l) in links.iter().enumerate() {
             let k = l.constraint as usize;
             let (a, b) = (self.a[k] as usize, self.b[k] as usize);
@@ -1083,8 +1193,13 @@ impl DistanceConstraints {
                 } else {
                     f32::INFINITY
                 });
-                let xpbd = (c + self.compliance[k] * inv_dt2 * self.lambda[k]).abs();
-                holds &= xpbd <= holds_within(self.rest[k], points.position(a));
+                let alpha = if MODE == PBD {
+                    0.0
+                } else {
+                    self.compliance[k] * inv_dt2
+                };
+                let residual = (c + alpha * self.lambda[k]).abs();
+                holds &= residual <= holds_within_one(self.rest[k], points.position(a));
             }
         }
         (worst, holds)
@@ -1511,7 +1626,79 @@ mod tests {
 mod eliminate_tests {
     use super::*;
     use crate::chain::layout;
-    use verlet_core::{Point, Points};
+    use verlet_core::{Damping, Point, Points, integrate};
+
+    #[test]
+    fn chains_solved_side_by_side_give_the_bits_each_gives_alone() {
+        // Three chains of 5, 9 and 2 links hung from pins and started sideways, so that
+        // they swing and whip: one set solves them as one group of lanes, three sets one
+        // each. One substep of a 60 Hz frame, so the Newton steps have work to do.
+        let lengths = [5usize, 9, 2];
+        let mut points = Points::new();
+        let mut chains = Vec::new();
+        for (c, &n) in lengths.iter().enumerate() {
+            let first = points.len();
+            for i in 0..=n {
+                let p = Point::new(Vec2::new(0.1 * i as f32, -(c as f32)));
+                let p = if i == 0 {
+                    p.pinned()
+                } else {
+                    p.with_mass(0.1 * i as f32)
+                };
+                points.add(p).unwrap();
+            }
+            chains.push(
+                (first..first + n)
+                    .map(|i| (i, i + 1, Link::rigid()))
+                    .collect::<Vec<_>>(),
+            );
+        }
+        let mut together = DistanceConstraints::new(Projection::Xpbd);
+        together.set_solver(Solver::Direct).unwrap();
+        let mut apart: Vec<DistanceConstraints> = (0..3)
+            .map(|_| {
+                let mut d = DistanceConstraints::new(Projection::Xpbd);
+                d.set_solver(Solver::Direct).unwrap();
+                d
+            })
+            .collect();
+        for (c, links) in chains.iter().enumerate() {
+            together.add_all(&points, links.iter().copied()).unwrap();
+            apart[c].add_all(&points, links.iter().copied()).unwrap();
+        }
+        let swing = |sets: &mut [DistanceConstraints]| {
+            let mut p = points.clone();
+            let (h, g) = (1.0 / 60.0, Vec2::new(0.0, -9.81));
+            let ctx = StepContext::new(h, 1, 1, g);
+            for step in 0..120 {
+                integrate::predict(&mut p, h, if step == 0 { 0.0 } else { h }, g, Damping::NONE);
+                let mut view = PointsMut::from_slices(p.slices_mut());
+                for set in sets.iter_mut() {
+                    set.begin_substep(&mut view, &ctx);
+                    set.solve(&mut view, &ctx);
+                }
+                integrate::commit(&mut p, h);
+            }
+            p
+        };
+        let (one, three) = (
+            swing(std::slice::from_mut(&mut together)),
+            swing(&mut apart),
+        );
+        for i in 0..points.len() {
+            let (x, y) = (one.position(i).unwrap(), three.position(i).unwrap());
+            assert_eq!(
+                (x.x.to_bits(), x.y.to_bits()),
+                (y.x.to_bits(), y.y.to_bits()),
+                "point {i}"
+            );
+        }
+        // And they held.
+        for k in 0..together.len() {
+            let stretch = together.length(&one, k).unwrap() - together.rest_length(k).unwrap();
+            assert!(stretch.abs() < 1e-4, "link {k}: {stretch} m");
+        }
+    }
 
     #[test]
     fn the_chain_kernel_solves_the_system_the_general_elimination_does() {

@@ -45,6 +45,7 @@ pub mod colour;
 pub mod distance;
 pub mod error;
 mod kernel;
+mod lanes;
 pub mod mesh;
 pub mod pressure;
 pub mod projection;
