@@ -26,7 +26,7 @@
 //! | crate | what it holds |
 //! |---|---|
 //! | [`verlet_core`] (re-exported at the root) | points, integration, damping, the [`Stage`] trait |
-//! | [`constraints`] | distance constraints, area (pressure) constraints |
+//! | [`constraints`] | distance constraints, area (pressure) constraints, tethers |
 //! | [`collide`] | collisions with planes and parry2d shapes: restitution, friction, no tunnelling |
 //! | [`ik`] | inverse kinematics: CCD and FABRIK chains with joint limits and weights |
 //! | [`world`] | the [`World`] that runs the step, the [`scene`] builders |
@@ -60,7 +60,7 @@ pub mod prelude {
     pub use verlet_collide::{Collider, Colliders, Contact, Material, Plane, Planes};
     #[cfg(feature = "constraints")]
     pub use verlet_constraints::{
-        Area, AreaConstraints, DistanceConstraints, Link, Projection, Solver as LinkSolver,
+        Area, AreaConstraints, DistanceConstraints, Link, Projection, Solver as LinkSolver, Tethers,
     };
     #[cfg(feature = "ik")]
     pub use verlet_ik::{CcdChains, ChainSpec, IkChains, Joint, RootFrame, Solver as IkSolver};

@@ -1,5 +1,5 @@
-//! verlet-constraints: distance constraints and area-preserving polygons, each set a solver
-//! stage over the shared points.
+//! verlet-constraints: distance constraints, area-preserving polygons and tethers, each set
+//! a solver stage over the shared points.
 //!
 //! ```
 //! use verlet_constraints::{Area, AreaConstraints, DistanceConstraints, Link, Projection};
@@ -49,9 +49,11 @@ mod lanes;
 pub mod mesh;
 pub mod pressure;
 pub mod projection;
+pub mod tether;
 
 pub use chain::Solver;
 pub use distance::{DistanceConstraints, Link};
 pub use error::ConstraintError;
 pub use pressure::{Area, AreaConstraints};
 pub use projection::Projection;
+pub use tether::Tethers;

@@ -14,7 +14,7 @@ use std::f32::consts::TAU;
 use std::ops::Range;
 
 #[cfg(feature = "constraints")]
-use verlet_constraints::{Area, AreaConstraints, DistanceConstraints, Link};
+use verlet_constraints::{Area, AreaConstraints, DistanceConstraints, Link, Tethers};
 use verlet_core::{Point, Vec2, math::is_finite};
 #[cfg(all(feature = "constraints", feature = "ik"))]
 use verlet_ik::IkChains;
@@ -305,6 +305,34 @@ pub fn cloth(
             Err(e)
         }
     }
+}
+
+/// Adds a stage of tethers (long-range attachments, [`verlet_constraints::tether`]) for the
+/// links of `links`: every point they connect to a pinned point may get no farther from
+/// its nearest pin than its rest path length along the links. Build it after the body
+/// hangs from its pins; it runs after `links` in each iteration when added after them.
+///
+/// ```
+/// use verlet_world::{World, WorldConfig, scene::{self, ClothSpec}};
+/// use verlet_constraints::{DistanceConstraints, Projection};
+/// use verlet_core::math::vec2;
+///
+/// let mut world = World::new(WorldConfig::default())?;
+/// let links = world.add_stage(DistanceConstraints::new(Projection::Xpbd))?;
+/// let cloth = scene::cloth(&mut world, links, &ClothSpec::new(vec2(0.0, 0.0), 8, 8))?;
+/// let tethers = scene::tethers(&mut world, links)?;
+/// // Every point below the pinned top row has a tether.
+/// assert_eq!(world.stage(tethers)?.len(), cloth.points.len() - 8);
+/// # Ok::<(), verlet_world::WorldError>(())
+/// ```
+#[cfg(feature = "constraints")]
+pub fn tethers(
+    world: &mut World,
+    links: StageHandle<DistanceConstraints>,
+) -> Result<StageHandle<Tethers>, WorldError> {
+    let mut t = Tethers::new();
+    t.add_from_links(world.points(), world.stage(links)?)?;
+    world.add_stage(t)
 }
 
 /// A round pressure body: a ring of points held by links and an area constraint.
