@@ -4,7 +4,8 @@
 //! seed design's 1 x 7 frame of a 128 x 128 cloth measured in the same run (the budget).
 //!
 //! Two starts: hanging straight at rest (strain after 2 s), and released from a shear of
-//! 20 degrees so it swings (worst strain over 2 s). `inf` marks a run that overflowed.
+//! 20 degrees so it swings (worst strain over 2 s), each with and without tethers. `inf`
+//! marks a run that overflowed. The curtain is `verlet::reference::curtain`.
 //!
 //! `cargo run --release --example curtain`
 
@@ -13,64 +14,12 @@ mod seed;
 
 use std::time::Instant;
 
-use verlet::constraints::{DistanceConstraints, Link, Projection, Solver};
-use verlet::prelude::*;
+use verlet::constraints::{Projection, Solver};
+use verlet::reference::{CurtainStart, Settings, curtain_strain};
 
 const N: usize = 128;
 const FRAMES: usize = 120;
 const DT: f32 = 1.0 / 60.0;
-
-fn curtain(sheared: bool, solver: Solver) -> (World, StageHandle<DistanceConstraints>) {
-    let mut w = World::new(WorldConfig::default()).expect("default settings are valid");
-    w.set_profiling(false);
-    let (s, tilt) = (0.02f32, if sheared { 20f32.to_radians() } else { 0.0 });
-    let pts: Vec<Point> = (0..N * N)
-        .map(|k| {
-            let (i, j) = ((k % N) as f32, (k / N) as f32);
-            let p = Point::new(vec2(s * (i + j * tilt.sin()), -s * j * tilt.cos()));
-            if k < N { p.pinned() } else { p.with_mass(0.01) }
-        })
-        .collect();
-    w.add_points(&pts).expect("finite points");
-    // Point by point, row by row: the link to the right (none between two pins), then down.
-    let id = |i: usize, j: usize| j * N + i;
-    let mut pairs = Vec::new();
-    for j in 0..N {
-        for i in 0..N {
-            if i + 1 < N && j > 0 {
-                pairs.push((id(i, j), id(i + 1, j), Link::rigid()));
-            }
-            if j + 1 < N {
-                pairs.push((id(i, j), id(i, j + 1), Link::rigid()));
-            }
-        }
-    }
-    let links = w
-        .add_stage(DistanceConstraints::new(Projection::Xpbd))
-        .expect("a new stage");
-    w.edit_stage(links, |d, p| {
-        d.set_solver(solver)?;
-        d.add_all(p, pairs)
-    })
-    .expect("valid links");
-    (w, links)
-}
-
-fn max_strain(w: &World, links: StageHandle<DistanceConstraints>) -> f32 {
-    let d = w.stage(links).expect("the handle is the world's");
-    (0..d.len())
-        .map(|k| {
-            let rest = d.rest_length(k).unwrap_or(1.0);
-            (d.length(w.points(), k).unwrap_or(f32::INFINITY) - rest).abs() / rest
-        })
-        .fold(0.0f32, |m, s| {
-            if s.is_finite() {
-                m.max(s)
-            } else {
-                f32::INFINITY
-            }
-        })
-}
 
 fn main() {
     let mut seed = seed::SeedWorld::default();
@@ -84,32 +33,25 @@ fn main() {
     println!("| start | solver | setting | max strain | ms per frame | x budget |");
     println!("|---|---|---|---|---|---|");
     let solvers = [
-        (Solver::Auto, "default (mesh)"),
-        (Solver::Coloured, "coloured"),
-        (Solver::GaussSeidel, "insertion order"),
+        (Solver::Auto, false, "default (mesh)"),
+        (Solver::Auto, true, "default + tethers"),
+        (Solver::Coloured, false, "coloured"),
+        (Solver::Coloured, true, "coloured + tethers"),
+        (Solver::GaussSeidel, false, "insertion order"),
     ];
     let settings = [(1, 1), (2, 1), (4, 1), (8, 1), (8, 2), (16, 1)];
-    for (sheared, start) in [(false, "at rest"), (true, "swinging")] {
-        for (solver, name) in solvers {
+    for (start, start_name) in [
+        (CurtainStart::Hanging, "at rest"),
+        (CurtainStart::Sheared, "swinging"),
+    ] {
+        for (solver, tethers, name) in solvers {
             for (substeps, iterations) in settings {
-                let (mut w, links) = curtain(sheared, solver);
-                w.set_substeps(substeps).expect("in range");
-                w.set_iterations(iterations).expect("in range");
-                let (mut worst, mut time) = (0.0f32, 0.0f64);
-                for _ in 0..FRAMES {
-                    let t = Instant::now();
-                    w.step(DT).expect("dt is valid");
-                    time += t.elapsed().as_secs_f64();
-                    if sheared {
-                        worst = worst.max(max_strain(&w, links));
-                    }
-                }
-                if !sheared {
-                    worst = max_strain(&w, links);
-                }
-                let ms = time * 1e3 / FRAMES as f64;
+                let s = Settings::new(Projection::Xpbd, substeps, iterations).with_solver(solver);
+                let o = curtain_strain(&s, N, start, tethers, FRAMES as f32 * DT);
+                let ms = o.time_per_frame.as_secs_f64() * 1e3;
                 println!(
-                    "| {start} | {name} | {substeps} x {iterations} | {worst:.2e} | {ms:.2} | {:.2} |",
+                    "| {start_name} | {name} | {substeps} x {iterations} | {:.2e} | {ms:.2} | {:.2} |",
+                    o.error,
                     ms / budget
                 );
             }

@@ -317,6 +317,105 @@ mod problems {
         outcome(worst, ((force - exact) / exact).abs(), spent, frames)
     }
 
+    /// How the curtain starts.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum CurtainStart {
+        /// Hanging straight down at its rest lengths.
+        Hanging,
+        /// Sheared 20 degrees, every link at rest, released to swing: point (i, j) at
+        /// (0.02 i + 0.02 j sin 20°, -0.02 j cos 20°).
+        Sheared,
+    }
+
+    /// The curtain of docs/ACCURACY.md: `n` x `n` points 0.02 m apart, 0.01 kg each, the
+    /// whole top row pinned, structural links only (none between two pinned points), added
+    /// to `links` point by point, row by row: the link to the right, then the link down.
+    /// Returns the links' indices.
+    pub fn curtain(
+        world: &mut World,
+        links: StageHandle<DistanceConstraints>,
+        n: usize,
+        start: CurtainStart,
+    ) -> Result<std::ops::Range<usize>, WorldError> {
+        let spacing = 0.02f32;
+        let tilt = match start {
+            CurtainStart::Hanging => 0.0,
+            CurtainStart::Sheared => 20f32.to_radians(),
+        };
+        let pts: Vec<Point> = (0..n * n)
+            .map(|k| {
+                let (i, j) = ((k % n) as f32, (k / n) as f32);
+                let at = vec2(i + j * tilt.sin(), -j * tilt.cos()) * spacing;
+                let p = Point::new(at);
+                if k < n { p.pinned() } else { p.with_mass(0.01) }
+            })
+            .collect();
+        let first = world.add_points(&pts)?.start;
+        let id = |i: usize, j: usize| first + j * n + i;
+        let mut pairs = Vec::with_capacity(2 * n * n);
+        for j in 0..n {
+            for i in 0..n {
+                if i + 1 < n && j > 0 {
+                    pairs.push((id(i, j), id(i + 1, j), Link::rigid()));
+                }
+                if j + 1 < n {
+                    pairs.push((id(i, j), id(i, j + 1), Link::rigid()));
+                }
+            }
+        }
+        world.edit_stage(links, |d, p| d.add_all(p, pairs))
+    }
+
+    /// The worst strain `|length - rest| / rest` over every link of `links`: infinite if
+    /// a length is not finite.
+    pub fn max_strain(world: &World, links: StageHandle<DistanceConstraints>) -> f32 {
+        let Ok(d) = world.stage(links) else {
+            return f32::NAN;
+        };
+        (0..d.len())
+            .map(|k| {
+                let rest = d.rest_length(k).unwrap_or(1.0).max(f32::MIN_POSITIVE);
+                (d.length(world.points(), k).unwrap_or(f32::INFINITY) - rest).abs() / rest
+            })
+            .fold(0.0, |worst, s| {
+                if s.is_finite() {
+                    worst.max(s)
+                } else {
+                    f32::INFINITY
+                }
+            })
+    }
+
+    /// The curtain ([`curtain`], `n` x `n`) under `s` for `seconds`, with tethers
+    /// ([`scene::tethers`]) if `tethers`: `error` is the worst strain after the last frame
+    /// when it starts hanging, the worst after any frame when it starts sheared; `second`
+    /// counts the points the world repaired.
+    pub fn curtain_strain(
+        s: &Settings,
+        n: usize,
+        start: CurtainStart,
+        tethers: bool,
+        seconds: f32,
+    ) -> Outcome {
+        let (mut w, l) = s.world();
+        curtain(&mut w, l.links, n, start).expect("valid curtain");
+        if tethers {
+            scene::tethers(&mut w, l.links).expect("valid tethers");
+        }
+        let frames = (seconds * s.frame_rate) as usize;
+        let (mut worst, mut repaired) = (0.0f32, 0usize);
+        let spent = run(&mut w, s.dt(), frames, |w| {
+            repaired += w.stats().repaired_points;
+            if start == CurtainStart::Sheared {
+                worst = worst.max(max_strain(w, l.links));
+            }
+        });
+        if start == CurtainStart::Hanging {
+            worst = max_strain(&w, l.links);
+        }
+        outcome(worst as f64, repaired as f64, spent, frames)
+    }
+
     /// A compliant rope hung at rest (10 links of 0.1 m, 0.1 kg per point, each link of
     /// compliance `compliance` m/N), settled for 3 s with damping: returns its total stretch
     /// in m. The exact static stretch is `compliance m g n (n + 1) / 2` = 0.539 * compliance

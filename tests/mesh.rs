@@ -2,56 +2,24 @@
 //! insertion-order Gauss-Seidel on a swinging curtain, the mesh solver's stability and
 //! stretch on the same curtain, and `Solver::Auto`'s choices.
 
-use verlet::constraints::{DistanceConstraints, Link, Projection, Solver};
+use verlet::constraints::{DistanceConstraints, Link, Projection, Solver, Tethers};
 use verlet::prelude::*;
+use verlet::reference::{self, CurtainStart, max_strain};
 
-/// A curtain of `n` x `n` points 0.02 m apart, 0.01 kg each, its top row pinned, with
-/// structural links only (none between two pinned points), added point by point, row by
-/// row: the link to the right, then the link down.
-/// Sheared, point (i, j) starts at (0.02 i + 0.02 j sin 20°, -0.02 j cos 20°): every link
-/// at rest, the whole curtain swinging.
+/// The curtain of `verlet::reference::curtain`, `n` x `n`, on `solver`; sheared, it swings.
 fn curtain(n: usize, sheared: bool, solver: Solver) -> (World, StageHandle<DistanceConstraints>) {
     let mut w = World::new(WorldConfig::default()).unwrap();
-    let (s, tilt) = (0.02f32, if sheared { 20f32.to_radians() } else { 0.0 });
-    let pts: Vec<Point> = (0..n * n)
-        .map(|k| {
-            let (i, j) = ((k % n) as f32, (k / n) as f32);
-            let p = Point::new(vec2(s * (i + j * tilt.sin()), -s * j * tilt.cos()));
-            if k < n { p.pinned() } else { p.with_mass(0.01) }
-        })
-        .collect();
-    w.add_points(&pts).unwrap();
-    let id = |i: usize, j: usize| j * n + i;
-    let mut pairs = Vec::new();
-    for j in 0..n {
-        for i in 0..n {
-            if i + 1 < n && j > 0 {
-                pairs.push((id(i, j), id(i + 1, j)));
-            }
-            if j + 1 < n {
-                pairs.push((id(i, j), id(i, j + 1)));
-            }
-        }
-    }
     let links = w
         .add_stage(DistanceConstraints::new(Projection::Xpbd))
         .unwrap();
-    w.edit_stage(links, |d, p| {
-        d.set_solver(solver)?;
-        d.add_all(p, pairs.iter().map(|&(a, b)| (a, b, Link::rigid())))
-    })
-    .unwrap();
+    w.edit_stage(links, |d, _| d.set_solver(solver)).unwrap();
+    let start = if sheared {
+        CurtainStart::Sheared
+    } else {
+        CurtainStart::Hanging
+    };
+    reference::curtain(&mut w, links, n, start).unwrap();
     (w, links)
-}
-
-fn max_strain(w: &World, links: StageHandle<DistanceConstraints>) -> f32 {
-    let d = w.stage(links).unwrap();
-    (0..d.len())
-        .map(|k| {
-            let rest = d.rest_length(k).unwrap();
-            (d.length(w.points(), k).unwrap() - rest).abs() / rest
-        })
-        .fold(0.0, f32::max)
 }
 
 /// Steps `frames` frames at 60 Hz; returns the worst strain seen after any frame (infinite
@@ -98,8 +66,8 @@ fn one_gauss_seidel_iteration_diverges_on_a_swinging_curtain() {
 #[test]
 fn the_mesh_solver_never_diverges_from_one_to_32_substeps() {
     // The sweep the issue asks for, on a 48 x 48 curtain released sheared, for 1 s: no
-    // setting of 1 to 32 substeps and 1 or 2 iterations repairs a point or lets the strain
-    // grow without bound, and from 4 substeps on it stays below 1e-2.
+    // setting of 1 to 32 substeps and 1 or 2 iterations repairs a point or stretches a
+    // link to twice its length, and from 4 substeps on the strain stays below 1e-2.
     for substeps in [1, 2, 4, 8, 16, 32] {
         for iterations in [1, 2] {
             let (mut w, links) = curtain(48, true, Solver::Mesh);
@@ -109,7 +77,7 @@ fn the_mesh_solver_never_diverges_from_one_to_32_substeps() {
             let setting = format!("{substeps} x {iterations}");
             assert_eq!(repaired, 0, "{setting}: points repaired");
             assert!(
-                worst.is_finite() && worst < 50.0,
+                worst.is_finite() && worst < 1.0,
                 "{setting}: strain {worst}"
             );
             if substeps >= 4 {
@@ -226,4 +194,77 @@ fn a_mesh_set_takes_edits_and_reports_forces() {
     }
     let length = w.stage(links).unwrap().length(w.points(), 1).unwrap();
     assert!((length - 0.4).abs() < 1e-3, "link 1 is {length} m long");
+}
+
+#[test]
+fn the_default_holds_the_swinging_curtain_at_one_and_two_substeps() {
+    // The 128 x 128 curtain released sheared, 2 s, one iteration: the forest's chains are
+    // 127 links long, and the direct solver steps them until they hold (up to 16 Newton
+    // steps). Capped at 4 steps, as it was, the curtain stretched to 31 and 3.9 times its
+    // links' lengths at these settings (`cargo run --release --example curtain`).
+    for (substeps, bound) in [(1, 0.05), (2, 0.02)] {
+        let (mut w, links) = curtain(128, true, Solver::Auto);
+        w.set_substeps(substeps).unwrap();
+        w.set_iterations(1).unwrap();
+        let (worst, repaired) = run(&mut w, links, 120);
+        assert_eq!(repaired, 0);
+        assert!(worst < bound, "{substeps} x 1: strain {worst}");
+    }
+}
+
+/// Every tether of `t` in `w`: its length past its maximum, relative to the maximum.
+fn worst_tether_excess(w: &World, t: StageHandle<Tethers>) -> f32 {
+    let t = w.stage(t).unwrap();
+    (0..t.len())
+        .map(|k| {
+            let (p, a, max) = t.tether(k).unwrap();
+            let d = w.points().position(p).unwrap() - w.points().position(a).unwrap();
+            (d.norm() - max) / max
+        })
+        .fold(f32::MIN, f32::max)
+}
+
+#[test]
+fn a_tethered_point_never_passes_its_rest_path_length() {
+    // The swinging 48 x 48 curtain on the coloured solver, which on its own lets it
+    // stretch: with tethers, no point is ever farther from its pin than its column's rest
+    // length above it (to f32 rounding), frame after frame.
+    let (mut w, links) = curtain(48, true, Solver::Coloured);
+    let t = scene::tethers(&mut w, links).unwrap();
+    assert_eq!(w.stage(t).unwrap().len(), 48 * 47);
+    w.set_substeps(2).unwrap();
+    w.set_iterations(1).unwrap();
+    let mut worst = f32::MIN;
+    for _ in 0..120 {
+        w.step(1.0 / 60.0).unwrap();
+        worst = worst.max(worst_tether_excess(&w, t));
+    }
+    assert!(
+        worst < 1e-5,
+        "a point passed its tether by {worst} of its length"
+    );
+    // And a taut tether holds a column straight: every tether's anchor is the pin at the
+    // top of the point's own column, its maximum that column's rest length.
+    let tethers = w.stage(t).unwrap();
+    let (p, a, max) = tethers.tether(tethers.len() - 1).unwrap();
+    assert_eq!((p, a), (48 * 48 - 1, 47));
+    assert!((max - 47.0 * 0.02).abs() < 1e-5, "{max}");
+}
+
+#[test]
+fn tethers_stop_a_hanging_curtain_from_stretching() {
+    // The 64 x 64 curtain hanging at rest on the coloured solver, 2 x 1, for 2 s: without
+    // tethers its links stretch by more than a tenth, with them by less than 1e-4.
+    let strain = |tethers: bool| {
+        let (mut w, links) = curtain(64, false, Solver::Coloured);
+        if tethers {
+            scene::tethers(&mut w, links).unwrap();
+        }
+        w.set_substeps(2).unwrap();
+        w.set_iterations(1).unwrap();
+        run(&mut w, links, 120).0
+    };
+    let (without, with) = (strain(false), strain(true));
+    assert!(without > 0.1, "without tethers: {without}");
+    assert!(with < 1e-4, "with tethers: {with}");
 }
