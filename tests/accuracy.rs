@@ -75,6 +75,69 @@ fn a_light_chain_holding_1000_times_its_mass_stays_inextensible_with_the_direct_
 }
 
 #[test]
+fn a_rigid_pbd_chain_is_stepped_until_it_holds_as_xpbd_is() {
+    // PBD's stiffness is defined per step, so a soft PBD chain takes one Newton step per
+    // iteration; a rigid one (stiffness 1) has nothing to soften and is solved exactly.
+    let o = heavy_chain(
+        &Settings::new(Projection::Pbd, 1, 1).with_solver(Solver::Direct),
+        1e3,
+        3.0,
+    );
+    assert!(o.error < 1e-3, "stretch {:.4} %", 100.0 * o.error);
+}
+
+#[test]
+fn more_iterations_never_stretch_a_chain_more() {
+    // The heavy chain (1:1000) at one substep in insertion order, PBD and XPBD, and the
+    // 128-link chain swinging from 20 degrees with SHAKE: each added iteration leaves it
+    // stretched less (the non-monotone cases were SHAKE's sideways overshoot along
+    // directions turned far within the substep; see `SHAKE_MIN_COS` in
+    // verlet-constraints' distance module).
+    for projection in [Projection::Pbd, Projection::Xpbd] {
+        let stretch: Vec<f64> = (1..=8)
+            .map(|it| heavy_chain(&Settings::new(projection, 1, it), 1e3, 2.0).error)
+            .collect();
+        for k in 1..stretch.len() {
+            assert!(
+                stretch[k] <= stretch[k - 1],
+                "{projection:?}: {} iterations {:.3}, {} iterations {:.3}",
+                k,
+                stretch[k - 1],
+                k + 1,
+                stretch[k]
+            );
+        }
+    }
+    let swing = |iterations: u32| {
+        let config = WorldConfig {
+            substeps: 1,
+            iterations,
+            ..WorldConfig::default()
+        };
+        let mut w = World::new(config).unwrap();
+        let links = w
+            .add_stage(DistanceConstraints::new(Projection::Shake))
+            .unwrap();
+        w.edit_stage(links, |d, _| d.set_solver(Solver::GaussSeidel))
+            .unwrap();
+        curtain(&mut w, links, (1, 128), CurtainStart::Sheared).unwrap();
+        (0..120)
+            .map(|_| {
+                w.step(1.0 / 60.0).unwrap();
+                max_strain(&w, links)
+            })
+            .fold(0.0f32, f32::max)
+    };
+    let strain: Vec<f32> = (1..=4).map(swing).collect();
+    for k in 1..strain.len() {
+        assert!(
+            strain[k] <= strain[k - 1],
+            "SHAKE, iterations 1 to 4: {strain:?}"
+        );
+    }
+}
+
+#[test]
 fn a_spring_oscillates_at_sqrt_k_over_m() {
     // k = 100 N/m on 1 kg: omega = 10 rad/s, as a link of compliance 1e-2 m/N.
     for (substeps, iterations) in [(8, 2), (1, 1)] {

@@ -5,6 +5,7 @@
 use verlet::constraints::{DistanceConstraints, Link, Projection, Solver, Tethers};
 use verlet::prelude::*;
 use verlet::reference::{self, CurtainStart, max_strain};
+use verlet::{PointStorage, PointsMut};
 
 /// The curtain of `verlet::reference::curtain`, `n` x `n`, on `solver`; sheared, it swings.
 fn curtain(n: usize, sheared: bool, solver: Solver) -> (World, StageHandle<DistanceConstraints>) {
@@ -18,7 +19,7 @@ fn curtain(n: usize, sheared: bool, solver: Solver) -> (World, StageHandle<Dista
     } else {
         CurtainStart::Hanging
     };
-    reference::curtain(&mut w, links, n, start).unwrap();
+    reference::curtain(&mut w, links, (n, n), start).unwrap();
     (w, links)
 }
 
@@ -39,28 +40,69 @@ fn run(w: &mut World, links: StageHandle<DistanceConstraints>, frames: usize) ->
     (worst, repaired)
 }
 
+/// The swinging curtain driven through the distance stage by hand, one forward sweep in
+/// insertion order per substep, `substeps` per 60 Hz frame for `frames` frames: the worst
+/// strain after any frame (infinite once a value stops being finite).
+fn one_forward_sweep_a_substep(n: usize, substeps: u32, frames: usize) -> f32 {
+    let (w, links) = curtain(n, true, Solver::GaussSeidel);
+    let mut points = w.points().clone();
+    let mut set = w.stage(links).unwrap().clone();
+    let h = 1.0 / 60.0 / substeps as f32;
+    let g = vec2(0.0, -9.81);
+    // A context that announces two iterations, solved once: the single forward sweep a set
+    // with loops replaces by a forward and a backward one when a substep has one iteration.
+    let ctx = StepContext::new(h, substeps, 2, g);
+    let mut worst = 0.0f32;
+    for step in 0..frames * substeps as usize {
+        let h_prev = if step == 0 { 0.0 } else { h };
+        verlet::integrate::predict(&mut points, h, h_prev, g, Damping::NONE);
+        let mut view = PointsMut::from_slices(PointStorage::slices_mut(&mut points));
+        set.begin_substep(&mut view, &ctx);
+        set.solve(&mut view, &ctx);
+        verlet::integrate::commit(&mut points, h);
+        if (step + 1) % substeps as usize == 0 {
+            let strain = (0..set.len())
+                .map(|k| {
+                    let rest = set.rest_length(k).unwrap();
+                    (set.length(&points, k).unwrap() - rest).abs() / rest
+                })
+                .fold(0.0f32, |m, s| {
+                    if s.is_finite() {
+                        m.max(s)
+                    } else {
+                        f32::INFINITY
+                    }
+                });
+            worst = worst.max(strain);
+        }
+    }
+    worst
+}
+
 #[test]
-fn one_gauss_seidel_iteration_diverges_on_a_swinging_curtain() {
+fn one_forward_sweep_a_substep_diverges_on_a_swinging_curtain_and_the_default_does_not() {
     // The reproduction the mesh solver's docs explain (`verlet_constraints::mesh`): one
-    // sweep in insertion order has modes the Verlet feedback amplifies. Two sweeps do not.
-    // The curtain, 128 x 128, for 2 s at 2 substeps.
-    let (mut w, links) = curtain(128, true, Solver::GaussSeidel);
-    w.set_iterations(1).unwrap();
-    w.set_substeps(2).unwrap();
-    let (one, _) = run(&mut w, links, 120);
-    let (mut w, links) = curtain(128, true, Solver::GaussSeidel);
-    w.set_iterations(2).unwrap();
-    w.set_substeps(2).unwrap();
-    let (two, repaired) = run(&mut w, links, 120);
-    assert!(one > 1e6, "one iteration: strain {one}");
-    assert!(two < 20.0 && repaired == 0, "two iterations: strain {two}");
-    // The mesh solver at one iteration, same setting.
-    let (mut w, links) = curtain(128, true, Solver::Mesh);
-    w.set_iterations(1).unwrap();
-    w.set_substeps(2).unwrap();
-    let (mesh, repaired) = run(&mut w, links, 120);
-    assert!(mesh < 10.0 && repaired == 0, "mesh: strain {mesh}");
-    eprintln!("2 x 1: Gauss-Seidel {one:e}, 2 x 2: {two}; mesh 2 x 1: {mesh}");
+    // sweep in insertion order has modes the Verlet feedback amplifies. The issue's
+    // curtain, 128 x 128, for 2 s at 2 substeps: driven by hand with one forward sweep a
+    // substep, it overflows; through the world at one iteration, where the set sweeps
+    // forward and then back, and at two iterations, it stays bounded; the mesh solver
+    // holds it.
+    let one = one_forward_sweep_a_substep(128, 2, 120);
+    assert!(one > 1e6, "one forward sweep: strain {one}");
+    for (solver, iterations, bound) in [
+        (Solver::GaussSeidel, 1, 20.0),
+        (Solver::GaussSeidel, 2, 20.0),
+        (Solver::Auto, 1, 0.02),
+    ] {
+        let (mut w, links) = curtain(128, true, solver);
+        w.set_iterations(iterations).unwrap();
+        w.set_substeps(2).unwrap();
+        let (worst, repaired) = run(&mut w, links, 120);
+        let setting = format!("{solver:?} 2 x {iterations}");
+        assert!(worst < bound && repaired == 0, "{setting}: strain {worst}");
+        eprintln!("{setting}: strain {worst}");
+    }
+    eprintln!("one forward sweep a substep, 2 substeps: strain {one:e}");
 }
 
 #[test]

@@ -35,7 +35,7 @@ use crate::error::ConstraintError;
 /// | [`Direct`](Solver::Direct) | every chain or tree at once, exactly | no loops | heavy loads on light chains, inextensible ropes and skeletons |
 /// | [`Mesh`](Solver::Mesh) | a spanning forest exactly, then the other links by colour | any | cloth, rings and other sets with loops (see [`crate::mesh`]) |
 /// | [`Coloured`](Solver::Coloured) | colour by colour; vectorised, parallel | any | the cheapest sweep of a large set, where stretch does not matter |
-/// | [`GaussSeidel`](Solver::GaussSeidel) | insertion order, one at a time | any | the classic loop, to compare against; needs two iterations or more on meshes (see [`crate::mesh`]) |
+/// | [`GaussSeidel`](Solver::GaussSeidel) | insertion order, one at a time | any | the classic loop, to compare against; with loops at one iteration, forward then back (see [`crate::mesh`]) |
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Solver {
     /// Chosen from the set's structure: [`Direct`](Solver::Direct) while its links form a
@@ -46,7 +46,9 @@ pub enum Solver {
     /// [`DistanceConstraints::solver_in_use`]: crate::DistanceConstraints::solver_in_use
     #[default]
     Auto,
-    /// Gauss-Seidel: one constraint at a time, in insertion order. Any topology.
+    /// Gauss-Seidel: one constraint at a time, in insertion order. Any topology. A set
+    /// whose links close a loop, stepped at one iteration per substep, sweeps forward and
+    /// then back, since one sweep in one direction can diverge there (see [`crate::mesh`]).
     GaussSeidel,
     /// Graph-coloured Gauss-Seidel: the set split into colours of constraints that share no
     /// point, solved colour by colour, vectorised over runs of consecutive points and split

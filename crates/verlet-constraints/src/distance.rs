@@ -172,6 +172,8 @@ pub struct DistanceConstraints {
     /// Coloured solver only: the set in solver order, rebuilt after every structural edit.
     colours: ColourLayout,
     colours_dirty: bool,
+    /// Whether some links close a loop, once found (`None` after a structural edit).
+    loops: Option<bool>,
     /// Whether forces are reported; see [`DistanceConstraints::set_forces`].
     forces: bool,
     /// 1 / h^2 of the last substep, to turn multipliers into forces.
@@ -365,6 +367,7 @@ impl DistanceConstraints {
 
     /// Appends a checked link.
     fn push(&mut self, ia: u32, ib: u32, rest: f32, stiffness: f32, compliance: f32) {
+        self.loops = None;
         self.colours_dirty = true;
         self.mesh_dirty = true;
         self.trees_dirty = true;
@@ -409,6 +412,7 @@ impl DistanceConstraints {
         }
         self.a.truncate(len);
         self.b.truncate(len);
+        self.loops = None;
         self.colours_dirty = true;
         self.mesh_dirty = true;
         if self.requested == Solver::Auto || self.solver == InUse::Direct {
@@ -721,13 +725,25 @@ impl DistanceConstraints {
 use crate::kernel::{PBD, SHAKE, XPBD, project};
 
 /// Below this cosine between the current and the start-of-substep gradient, SHAKE falls
-/// back to the current gradient for that constraint: the link turned by more than 60
+/// back to the current gradient for that constraint: the link turned by more than 26
 /// degrees within one substep, and the start direction no longer says where to push.
-pub(crate) const SHAKE_MIN_COS: f32 = 0.5;
+///
+/// A correction along a direction turned by `theta` from the current one must be
+/// `1 / cos(theta)` times longer to restore the length, and moves the link's ends sideways
+/// by `tan(theta)` times the error, which its neighbours then have to undo. With the
+/// threshold at 60 degrees (cos 0.5), that sideways push made more iterations worse: on a
+/// 128-link chain swinging at one substep, Gauss-Seidel stretched it 16 times its length
+/// at one iteration and 63 times at two (`cargo run --release --example sweep -- chain`,
+/// run with the old threshold). At 0.9 it strains less at every added iteration there.
+pub(crate) const SHAKE_MIN_COS: f32 = 0.9;
 
 impl DistanceConstraints {
     /// One Gauss-Seidel sweep in insertion order, for one projection.
-    fn sweep<const MODE: u8>(&mut self, points: &mut PointsMut<'_>, inv_dt2: f32) {
+    fn sweep<const MODE: u8, const BACK: bool>(
+        &mut self,
+        points: &mut PointsMut<'_>,
+        inv_dt2: f32,
+    ) {
         let p = points.parts();
         let (sx, sy, w) = (p.start_x, p.start_y, p.inv_mass);
         let (dx, dy) = (p.disp_x, p.disp_y);
@@ -744,9 +760,10 @@ impl DistanceConstraints {
         // along a chain it is this constraint's `a` end, and reading it back from memory
         // would put a store-to-load round trip on the chain of dependent projections.
         let mut last = (usize::MAX, 0.0f32, 0.0f32);
-        for k in 0..n {
+        for step in 0..n {
+            let k = if BACK { n - 1 - step } else { step };
             let (i, j) = (a[k] as usize, b[k] as usize);
-            let (dxi, dyi) = if i == last.0 {
+            let (dxi, dyi) = if !BACK && i == last.0 {
                 (last.1, last.2)
             } else {
                 (dx[i], dy[i])
@@ -778,6 +795,27 @@ impl DistanceConstraints {
 }
 
 impl DistanceConstraints {
+    /// One insertion-order sweep, first link to last or (`back`) last to first.
+    fn sweep_in_order(&mut self, points: &mut PointsMut<'_>, p: Projection, h2: f32, back: bool) {
+        match (p, back) {
+            (Projection::Pbd, false) => self.sweep::<PBD, false>(points, h2),
+            (Projection::Xpbd, false) => self.sweep::<XPBD, false>(points, h2),
+            (Projection::Shake, false) => self.sweep::<SHAKE, false>(points, h2),
+            (Projection::Pbd, true) => self.sweep::<PBD, true>(points, h2),
+            (Projection::Xpbd, true) => self.sweep::<XPBD, true>(points, h2),
+            (Projection::Shake, true) => self.sweep::<SHAKE, true>(points, h2),
+        }
+    }
+
+    /// Whether some links close a loop, found once after each structural edit.
+    fn has_loops(&mut self) -> bool {
+        *self.loops.get_or_insert_with(|| {
+            let mut forest = ForestCheck::default();
+            let (a, b) = (&self.a, &self.b);
+            a.iter().zip(b).any(|(&a, &b)| forest.admit(a, b).is_err())
+        })
+    }
+
     /// The direct solver's elimination order, after a structural edit.
     fn lay_out_trees(&mut self) {
         self.trees = layout(&self.a, &self.b);
@@ -966,7 +1004,12 @@ impl DistanceConstraints {
         let trees = std::mem::take(&mut self.trees);
         if MODE != SHAKE {
             for group in &trees.chain_groups {
-                self.chain_newton::<MODE>(&mut sc.chains, &trees, group, points, inv_dt2);
+                if group[1] == u32::MAX {
+                    let t = group[0] as usize;
+                    self.lone_chain_newton::<MODE>(&mut sc, &trees, t, points, inv_dt2);
+                } else {
+                    self.chain_newton::<MODE>(&mut sc.chains, &trees, group, points, inv_dt2);
+                }
             }
         }
         for t in 0..trees.start.len() - 1 {
@@ -1043,37 +1086,36 @@ impl DistanceConstraints {
         let longest = n.iter().copied().max().unwrap_or(0);
         let rows = &mut rows[..=longest];
         let mut rigid = [MODE != PBD; 4];
+        // Which lanes hold point q and link q. A lane's rows past its chain keep whatever
+        // an earlier group left there: the masks keep it out of every result.
         for (q, row) in rows.iter_mut().enumerate() {
-            let (mut point, mut link) = ([false; 4], [false; 4]);
-            for l in 0..4 {
-                point[l] = n[l] > 0 && q <= n[l];
-                link[l] = q < n[l];
-                let i = if point[l] { chain[l][q] as usize } else { 0 };
-                let pick = |v: &[f32]| if point[l] { v[i] } else { 0.0 };
-                row.sx.0[l] = pick(p.start_x);
-                row.sy.0[l] = pick(p.start_y);
-                row.dx.0[l] = pick(p.disp_x);
-                row.dy.0[l] = pick(p.disp_y);
-                row.w.0[l] = pick(p.inv_mass);
-                let k = if link[l] {
-                    links[l][q].constraint as usize
-                } else {
-                    0
-                };
-                let pick = |v: &[f32]| if link[l] { v[k] } else { 0.0 };
-                row.rest.0[l] = pick(&self.rest);
-                row.lambda.0[l] = pick(&self.lambda);
-                row.stiffness.0[l] = pick(&self.stiffness);
-                if MODE == PBD && link[l] && q == 0 {
-                    rigid[l] = self.rigid_tree(trees, group[l] as usize);
+            row.point = M4::from_bools(n.map(|n| n > 0 && q <= n));
+            row.link = M4::from_bools(n.map(|n| q < n));
+        }
+        for l in (0..4).filter(|&l| n[l] > 0) {
+            for (q, row) in rows[..=n[l]].iter_mut().enumerate() {
+                let i = chain[l][q] as usize;
+                row.sx.0[l] = p.start_x[i];
+                row.sy.0[l] = p.start_y[i];
+                row.dx.0[l] = p.disp_x[i];
+                row.dy.0[l] = p.disp_y[i];
+                row.w.0[l] = p.inv_mass[i];
+                if q == n[l] {
+                    break;
                 }
+                let k = links[l][q].constraint as usize;
+                row.rest.0[l] = self.rest[k];
+                row.lambda.0[l] = self.lambda[k];
+                row.stiffness.0[l] = self.stiffness[k];
                 row.alpha.0[l] = if MODE == PBD {
                     0.0
                 } else {
-                    pick(&self.compliance) * inv_dt2
+                    self.compliance[k] * inv_dt2
                 };
             }
-            (row.point, row.link) = (M4::from_bools(point), M4::from_bools(link));
+            if MODE == PBD {
+                rigid[l] = self.rigid_tree(trees, group[l] as usize);
+            }
         }
         let zero = F4::splat(0.0);
         let mut active = M4::from_bools(n.map(|n| n > 0));
@@ -1151,6 +1193,103 @@ impl DistanceConstraints {
                 if q < n[l] {
                     self.lambda[links[l][q].constraint as usize] = row.lambda.0[l];
                 }
+            }
+        }
+    }
+
+    /// [`chain_newton`](Self::chain_newton) for a chain with no other in its group, in
+    /// place and one lane wide: the same arithmetic in the same order, so the same bits,
+    /// without copying the chain into rows and back or carrying three empty lanes, which on
+    /// a lone 63-link rope cost more than the steps themselves.
+    fn lone_chain_newton<const MODE: u8>(
+        &mut self,
+        sc: &mut TreeScratch,
+        trees: &TreeLayout,
+        t: usize,
+        points: &mut PointsMut<'_>,
+        inv_dt2: f32,
+    ) {
+        let converge = MODE != PBD || self.rigid_tree(trees, t);
+        let steps = if converge { MAX_NEWTON_STEPS } else { 1 };
+        let links = trees.tree_links(t);
+        let chain = trees.chain(t);
+        let n = links.len();
+        let p = points.parts();
+        let (sx, sy, w) = (p.start_x, p.start_y, p.inv_mass);
+        let (dx, dy) = (p.disp_x, p.disp_y);
+        let (unit, off) = (&mut sc.unit[..n], &mut sc.upper[..n]);
+        let (inv_pivot, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
+        for _ in 0..steps {
+            let (mut holds, mut regular) = (converge, true);
+            let (mut prev_n, mut prev_inv, mut prev_r) = ([0.0f32; 2], 0.0f32, 0.0f32);
+            for q in 0..n {
+                let k = links[q].constraint as usize;
+                let (i, j) = (chain[q] as usize, chain[q + 1] as usize);
+                let ex = (sx[j] - sx[i]) + (dx[j] - dx[i]);
+                let ey = (sy[j] - sy[i]) + (dy[j] - dy[i]);
+                let len = (ex * ex + ey * ey).sqrt();
+                let (wi, wj) = (w[i], w[j]);
+                let (nq, diag, r) = if wi + wj > 0.0 && len > MIN_LENGTH {
+                    let (rest, lambda) = (self.rest[k], self.lambda[k]);
+                    let alpha = if MODE == PBD {
+                        0.0
+                    } else {
+                        self.compliance[k] * inv_dt2
+                    };
+                    let c = len - rest;
+                    if converge {
+                        let at = Vec2::new(sx[i] + dx[i], sy[i] + dy[i]);
+                        holds &= (c + alpha * lambda).abs() <= holds_within_one(rest, at);
+                    }
+                    let inv_len = 1.0 / len;
+                    (
+                        [ex * inv_len, ey * inv_len],
+                        wi + wj + alpha,
+                        -c - alpha * lambda,
+                    )
+                } else {
+                    ([0.0; 2], 1.0, 0.0) // solves to zero
+                };
+                let o = -wi * dot(prev_n, nq);
+                let pivot = diag - o * o * prev_inv;
+                let r = r - o * prev_inv * prev_r;
+                regular &= pivot.abs() > f32::MIN_POSITIVE; // false for NaN too
+                let inv = 1.0 / pivot;
+                (unit[q], off[q], inv_pivot[q], rhs[q]) = (nq, o, inv, r);
+                (prev_n, prev_inv, prev_r) = (nq, inv, r);
+            }
+            if holds || !regular {
+                return;
+            }
+            let (mut next, mut finite) = (0.0f32, true);
+            for q in (0..n).rev() {
+                let coupling = if q + 1 < n { off[q + 1] * next } else { 0.0 };
+                next = (rhs[q] - coupling) * inv_pivot[q];
+                rhs[q] = next;
+                finite &= next.is_finite();
+            }
+            if !finite {
+                return;
+            }
+            // Point q takes link q - 1's correction and gives link q's.
+            let mut prev = [0.0f32; 2];
+            for q in 0..=n {
+                let cur = if q < n {
+                    let k = links[q].constraint as usize;
+                    let dl = if MODE == PBD {
+                        self.stiffness[k] * rhs[q]
+                    } else {
+                        rhs[q]
+                    };
+                    self.lambda[k] += dl;
+                    [unit[q][0] * dl, unit[q][1] * dl]
+                } else {
+                    [0.0; 2]
+                };
+                let i = chain[q] as usize;
+                dx[i] += w[i] * (prev[0] - cur[0]);
+                dy[i] += w[i] * (prev[1] - cur[1]);
+                prev = cur;
             }
         }
     }
@@ -1496,9 +1635,14 @@ impl Stage for DistanceConstraints {
             self.lay_out_trees(); // solved before any substep began
         }
         match (self.solver, self.projection) {
-            (InUse::GaussSeidel, Projection::Pbd) => self.sweep::<PBD>(points, h2),
-            (InUse::GaussSeidel, Projection::Xpbd) => self.sweep::<XPBD>(points, h2),
-            (InUse::GaussSeidel, Projection::Shake) => self.sweep::<SHAKE>(points, h2),
+            (InUse::GaussSeidel, projection) => {
+                self.sweep_in_order(points, projection, h2, false);
+                // One sweep a substep over a graph with loops can diverge (see
+                // `crate::mesh`); forward then back cannot.
+                if ctx.iterations == 1 && self.has_loops() {
+                    self.sweep_in_order(points, projection, h2, true);
+                }
+            }
             (InUse::Direct, Projection::Pbd) => self.direct::<PBD>(points, h2),
             (InUse::Direct, Projection::Xpbd) => self.direct::<XPBD>(points, h2),
             (InUse::Direct, Projection::Shake) => self.direct::<SHAKE>(points, h2),
@@ -1630,10 +1774,11 @@ mod eliminate_tests {
 
     #[test]
     fn chains_solved_side_by_side_give_the_bits_each_gives_alone() {
-        // Three chains of 5, 9 and 2 links hung from pins and started sideways, so that
-        // they swing and whip: one set solves them as one group of lanes, three sets one
-        // each. One substep of a 60 Hz frame, so the Newton steps have work to do.
-        let lengths = [5usize, 9, 2];
+        // Five chains of 5 to 9 links hung from pins and started sideways, so that they
+        // swing and whip: one set solves four of them as one group of lanes and the fifth
+        // alone, five sets each alone (in place, one lane wide). One substep of a 60 Hz
+        // frame, so the Newton steps have work to do.
+        let lengths = [5usize, 9, 2, 7, 4];
         let mut points = Points::new();
         let mut chains = Vec::new();
         for (c, &n) in lengths.iter().enumerate() {
@@ -1655,7 +1800,7 @@ mod eliminate_tests {
         }
         let mut together = DistanceConstraints::new(Projection::Xpbd);
         together.set_solver(Solver::Direct).unwrap();
-        let mut apart: Vec<DistanceConstraints> = (0..3)
+        let mut apart: Vec<DistanceConstraints> = (0..lengths.len())
             .map(|_| {
                 let mut d = DistanceConstraints::new(Projection::Xpbd);
                 d.set_solver(Solver::Direct).unwrap();

@@ -54,16 +54,30 @@
 //! with each block solved exactly. On a graph with cycles, one sweep in insertion order can
 //! have complex eigenvalues outside that region, and which it has depends on the order: a
 //! curtain released from a sheared start, 128 x 128 points, its links added point by point
-//! (right, then down), one iteration per substep, reaches a strain of 1e8 in 2 s at one
-//! substep and overflows at 2 to 32 (`one_gauss_seidel_iteration_diverges_on_a_swinging_curtain`
-//! in `tests/mesh.rs`, `cargo run --release --example curtain`); with every row of links
-//! added before every column, the same curtain at 2 x 1 stays bounded (strain 8). A second
+//! (right, then down), swept forward once per substep, reaches a strain of 9e20 in 2 s at
+//! two substeps (`one_forward_sweep_a_substep_diverges_on_a_swinging_curtain_and_the_default_does_not`
+//! in `tests/mesh.rs` drives it so by hand); with every row of links added before every
+//! column, the same curtain at 2 x 1 stays bounded (strain 8). A second
 //! iteration squares the eigenvalues and brings the ones seen here back inside, which is
-//! why the curtain at two iterations does not diverge. The
-//! mesh solver is stable at one iteration because its forest block is solved exactly and
-//! carries the load, so the loop-closing links see small, nearly uncoupled corrections;
-//! [`Solver::GaussSeidel`](crate::Solver::GaussSeidel) stays what it is, the classic loop,
-//! and is no longer what a set gets unless asked for.
+//! why the curtain at two iterations does not diverge.
+//!
+//! The cause is the one direction of the sweep, so that is what a set solved in insertion
+//! order changes when its links close a loop and the substep has one iteration: it sweeps
+//! forward and then back. The symmetric sweep's operator for the links' linearised system
+//! `L + D + U` (symmetric positive definite) is the symmetric Gauss-Seidel operator
+//! `(D + U)^-1 L (D + L)^-1 U`, with eigenvalues real and in [0, 1): inside the region,
+//! whatever the order. It costs a second sweep, what a second iteration costs, and the
+//! swinging curtain at 2 x 1 stays at a strain of 8 where the forward sweep alone
+//! overflowed (`one_forward_sweep_a_substep_diverges_on_a_swinging_curtain_and_the_default_does_not`).
+//! Chains and trees, and substeps of two or more iterations, keep one forward sweep per
+//! iteration: alternating the direction at every iteration was measured too, and let a
+//! block of linked points creep 1.17 m down an incline its friction holds
+//! (`a_block_on_an_incline_stays_put_while_static_friction_holds`). The parts of a mesh
+//! set with no pin are swept the same way.
+//!
+//! The mesh solver is stable at one iteration because its forest block is solved exactly
+//! and carries the load, so the loop-closing links see small, nearly uncoupled
+//! corrections.
 
 /// Where the mesh solver puts a link.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
