@@ -1,14 +1,18 @@
 //! Run time against error on the reference problems of `verlet::reference`.
 //!
 //! Sweeps substeps {1, 2, 4, ..., 128} x iterations {1, 2, 4, 8, 16} x projection {PBD, XPBD,
-//! SHAKE} (and, on the chain problems, the direct chain solver) at 60 Hz. For every problem
-//! it prints the Pareto front, writes every run to a CSV file and draws an SVG chart of error
-//! against run time per frame with the front marked, then prints the comparisons
-//! `docs/ACCURACY.md` reads.
+//! SHAKE} (and, on the chain problems, the direct chain solver) at 60 Hz; the 128 x 128
+//! curtain, hanging and swinging, over substeps {1, 2, 4, 8, 16} x iterations {1, 2}, with
+//! the coloured and mesh solvers and tethers besides. For every problem it prints the
+//! Pareto front, writes every run to a CSV file and draws an SVG chart of error against run
+//! time per frame with the front marked, then prints the comparisons `docs/ACCURACY.md`
+//! reads, the curtain's against the seed design's 1 x 7 frame of the same cloth measured in
+//! the same run.
 //!
 //! `cargo bench --bench accuracy` writes to `target/accuracy/`;
 //! `VERLET_ACCURACY_OUT=docs/accuracy cargo bench --bench accuracy` refreshes the committed
-//! copy. `VERLET_ACCURACY_QUICK=1` sweeps a coarser grid, for a smoke run.
+//! copy. `VERLET_ACCURACY_QUICK=1` sweeps a coarser grid, for a smoke run;
+//! `VERLET_ACCURACY_ONLY=curtain` runs only the problems whose name starts so.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -21,12 +25,17 @@ use verlet::reference::*;
 mod report;
 use report::Plot;
 
+#[path = "common/seed.rs"]
+mod seed;
+
 /// One line of the sweep: a projection with a solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Series {
     name: &'static str,
     projection: Projection,
     solver: Solver,
+    /// Whether hanging bodies get tethers (`scene::tethers`).
+    tethers: bool,
     colour: &'static str,
 }
 
@@ -35,18 +44,21 @@ const GS: [Series; 3] = [
         name: "PBD",
         projection: Projection::Pbd,
         solver: Solver::GaussSeidel,
+        tethers: false,
         colour: "#d62728",
     },
     Series {
         name: "XPBD",
         projection: Projection::Xpbd,
         solver: Solver::GaussSeidel,
+        tethers: false,
         colour: "#1f77b4",
     },
     Series {
         name: "SHAKE",
         projection: Projection::Shake,
         solver: Solver::GaussSeidel,
+        tethers: false,
         colour: "#2ca02c",
     },
 ];
@@ -56,18 +68,64 @@ const DIRECT: [Series; 2] = [
         name: "XPBD direct",
         projection: Projection::Xpbd,
         solver: Solver::Direct,
+        tethers: false,
         colour: "#9467bd",
     },
     Series {
         name: "SHAKE direct",
         projection: Projection::Shake,
         solver: Solver::Direct,
+        tethers: false,
         colour: "#8c564b",
     },
 ];
 
-/// Runs a problem under settings: its error and the run time per frame.
-type Measure = Box<dyn Fn(&Settings) -> (f64, Duration)>;
+const MESH: [Series; 4] = [
+    Series {
+        name: "XPBD coloured",
+        projection: Projection::Xpbd,
+        solver: Solver::Coloured,
+        tethers: false,
+        colour: "#ff7f0e",
+    },
+    Series {
+        name: "XPBD coloured + tethers",
+        projection: Projection::Xpbd,
+        solver: Solver::Coloured,
+        tethers: true,
+        colour: "#bcbd22",
+    },
+    Series {
+        name: "XPBD default (mesh)",
+        projection: Projection::Xpbd,
+        solver: Solver::Auto,
+        tethers: false,
+        colour: "#9467bd",
+    },
+    Series {
+        name: "XPBD default + tethers",
+        projection: Projection::Xpbd,
+        solver: Solver::Auto,
+        tethers: true,
+        colour: "#17becf",
+    },
+];
+
+/// Runs a problem under settings, with tethers or not: its error and the run time per
+/// frame.
+type Measure = Box<dyn Fn(&Settings, bool) -> (f64, Duration)>;
+
+/// Which solvers a problem is swept with, and over which grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// Points and single links: Gauss-Seidel.
+    Points,
+    /// Chains: Gauss-Seidel and the direct solver.
+    Chains,
+    /// The curtain: Gauss-Seidel, coloured and mesh, with and without tethers, over
+    /// substeps {1, 2, 4, 8, 16} x iterations {1, 2}.
+    Mesh,
+}
 
 /// A measured quantity of a reference problem.
 struct Problem {
@@ -75,7 +133,7 @@ struct Problem {
     slug: &'static str,
     title: &'static str,
     unit: &'static str,
-    chains: bool,
+    kind: Kind,
     measure: Measure,
 }
 
@@ -99,82 +157,107 @@ fn problems() -> Vec<Problem> {
             slug: "free_fall",
             title: "free fall: largest position error over 2 s",
             unit: "m",
-            chains: false,
-            measure: Box::new(move |s| first(free_fall_error(s))),
+            kind: Kind::Points,
+            measure: Box::new(move |s, _| first(free_fall_error(s))),
         },
         Problem {
             slug: "pendulum_period",
             title: "pendulum (1 m, 30 deg, 60 s): relative period error",
             unit: "",
-            chains: false,
-            measure: Box::new(move |s| first(pendulum(s, theta, 60.0))),
+            kind: Kind::Points,
+            measure: Box::new(move |s, _| first(pendulum(s, theta, 60.0))),
         },
         Problem {
             slug: "pendulum_energy",
             title: "pendulum (1 m, 30 deg, 60 s): largest relative energy error",
             unit: "",
-            chains: false,
-            measure: Box::new(move |s| second(pendulum(s, theta, 60.0))),
+            kind: Kind::Points,
+            measure: Box::new(move |s, _| second(pendulum(s, theta, 60.0))),
         },
         Problem {
             slug: "spring",
             title: "spring-mass (k = 100 N/m, 1 kg): relative frequency error",
             unit: "",
-            chains: false,
-            measure: Box::new(move |s| first(spring(s, 100.0, 10.0))),
+            kind: Kind::Points,
+            measure: Box::new(move |s, _| first(spring(s, 100.0, 10.0))),
         },
         Problem {
             slug: "hanging_rope",
             title: "hanging rope (16 links, 2 s): RMS distance from the converged run",
             unit: "m",
-            chains: true,
-            measure: Box::new(move |s| first(rope(s, RopeStart::Hanging, 2.0, &hang))),
+            kind: Kind::Chains,
+            measure: Box::new(move |s, _| first(rope(s, RopeStart::Hanging, 2.0, &hang))),
         },
         Problem {
             slug: "swinging_rope",
             title: "swinging rope (16 links, 1 s): RMS distance from the converged run",
             unit: "m",
-            chains: true,
-            measure: Box::new(move |s| first(rope(s, RopeStart::Horizontal, 1.0, &swing))),
+            kind: Kind::Chains,
+            measure: Box::new(move |s, _| first(rope(s, RopeStart::Horizontal, 1.0, &swing))),
         },
         Problem {
             slug: "heavy_chain",
             title: "heavy chain (20 x 1 kg, end 1e5 kg): largest relative stretch over 3 s",
             unit: "",
-            chains: true,
-            measure: Box::new(move |s| first(heavy_chain(s, 1e5, 3.0))),
+            kind: Kind::Chains,
+            measure: Box::new(move |s, _| first(heavy_chain(s, 1e5, 3.0))),
         },
         Problem {
             slug: "heavy_chain_force",
             title: "heavy chain: relative error of the top link's force",
             unit: "",
-            chains: true,
-            measure: Box::new(move |s| second(heavy_chain(s, 1e5, 3.0))),
+            kind: Kind::Chains,
+            measure: Box::new(move |s, _| second(heavy_chain(s, 1e5, 3.0))),
         },
         Problem {
             slug: "blob",
             title: "pressure blob at rest (24 points, 3 s): largest relative area error",
             unit: "",
-            chains: false,
-            measure: Box::new(move |s| first(blob_at_rest(s, 3.0))),
+            kind: Kind::Points,
+            measure: Box::new(move |s, _| first(blob_at_rest(s, 3.0))),
         },
         Problem {
             slug: "ik",
             title: "IK arm (8 segments): mean distance from tip to target",
             unit: "m",
-            chains: false,
-            measure: Box::new(move |s| first(ik_reach(s))),
+            kind: Kind::Points,
+            measure: Box::new(move |s, _| first(ik_reach(s))),
+        },
+        Problem {
+            slug: "curtain_rest",
+            title: "curtain (128 x 128, hanging): largest strain after 2 s",
+            unit: "",
+            kind: Kind::Mesh,
+            measure: Box::new(move |s, t| {
+                first(curtain_strain(s, CURTAIN, CurtainStart::Hanging, t, 2.0))
+            }),
+        },
+        Problem {
+            slug: "curtain_swinging",
+            title: "curtain (128 x 128, released sheared 20 deg): largest strain over 2 s",
+            unit: "",
+            kind: Kind::Mesh,
+            measure: Box::new(move |s, t| {
+                first(curtain_strain(s, CURTAIN, CurtainStart::Sheared, t, 2.0))
+            }),
         },
     ]
 }
 
 fn series_of(p: &Problem) -> Vec<Series> {
     let mut all = GS.to_vec();
-    if p.chains {
-        all.extend(DIRECT);
+    match p.kind {
+        Kind::Points => {}
+        Kind::Chains => all.extend(DIRECT),
+        Kind::Mesh => all.extend(MESH),
     }
     all
 }
+
+/// The curtain's size, and its settings grid (the full one, then the quick one).
+const CURTAIN: usize = 128;
+const CURTAIN_GRID: ([u32; 5], [u32; 2]) = ([1, 2, 4, 8, 16], [1, 2]);
+const CURTAIN_QUICK: ([u32; 3], [u32; 1]) = ([1, 4, 16], [1]);
 
 /// The runs no other run beats on both time and error, fastest first.
 fn pareto(runs: &[Run]) -> Vec<Run> {
@@ -284,6 +367,42 @@ fn equal_time(runs: &[Run], series: &[Series], gs_only: bool) -> Option<(Run, Ru
     Some((*pbd, *sub))
 }
 
+/// The seed design's 1 x 7 frame of a 128 x 128 cloth (the curtain's budget), in us: the
+/// median of 15 batches of 10 frames.
+fn seed_cloth_frame() -> f64 {
+    let mut seed = seed::SeedWorld::default();
+    seed::cloth(&mut seed, CURTAIN);
+    report::median(15, 10, || seed.step(1.0 / 60.0)).as_secs_f64() * 1e6
+}
+
+/// Per series, the best run that costs no more than `budget` us per frame; then how the
+/// default (the mesh solver, no tethers) compares with the best of all.
+fn within_budget(runs: &[Run], series: &[Series], budget: f64) {
+    println!("  within the seed design's 1 x 7 frame ({budget:.1} us):");
+    let best_of = |keep: &dyn Fn(&Run) -> bool| {
+        runs.iter()
+            .filter(|r| r.micros <= budget && r.error.is_finite() && keep(r))
+            .min_by(|a, b| a.error.total_cmp(&b.error))
+            .copied()
+    };
+    for (k, se) in series.iter().enumerate() {
+        match best_of(&|r| r.series == k) {
+            Some(r) => println!("    {:<24} {}", se.name, describe(&r, series)),
+            None => println!("    {:<24} no setting fits", se.name),
+        }
+    }
+    let default = |r: &Run| {
+        let se = series[r.series];
+        se.solver == Solver::Auto && !se.tethers
+    };
+    if let (Some(best), Some(ours)) = (best_of(&|_| true), best_of(&default)) {
+        println!(
+            "    the default's strain is {:.2}x the best's within the budget",
+            ours.error / best.error.max(f64::MIN_POSITIVE)
+        );
+    }
+}
+
 fn describe(r: &Run, series: &[Series]) -> String {
     format!(
         "{} {}x{} ({:.3e} at {:.2} us/frame)",
@@ -317,15 +436,25 @@ fn main() {
     );
 
     let mut verdicts = String::new();
+    let only = std::env::var("VERLET_ACCURACY_ONLY").ok();
+    let budget = seed_cloth_frame();
     for p in problems() {
+        if only.as_deref().is_some_and(|o| !p.slug.starts_with(o)) {
+            continue;
+        }
         let series = series_of(&p);
+        let (substeps, iterations): (Vec<u32>, Vec<u32>) = match (p.kind, quick) {
+            (Kind::Mesh, false) => (CURTAIN_GRID.0.to_vec(), CURTAIN_GRID.1.to_vec()),
+            (Kind::Mesh, true) => (CURTAIN_QUICK.0.to_vec(), CURTAIN_QUICK.1.to_vec()),
+            _ => (substeps.clone(), iterations.clone()),
+        };
         let mut runs = Vec::new();
         let mut csv = String::from("problem,series,substeps,iterations,time_per_frame_us,error\n");
         for (k, se) in series.iter().enumerate() {
             for &sub in &substeps {
                 for &it in &iterations {
                     let s = Settings::new(se.projection, sub, it).with_solver(se.solver);
-                    let (error, time) = (p.measure)(&s);
+                    let (error, time) = (p.measure)(&s, se.tethers);
                     let micros = time.as_secs_f64() * 1e6;
                     let _ = writeln!(
                         csv,
@@ -348,6 +477,9 @@ fn main() {
         println!("{}", p.title);
         for r in pareto(&runs) {
             println!("  front: {}", describe(&r, &series));
+        }
+        if p.kind == Kind::Mesh {
+            within_budget(&runs, &series, budget);
         }
         if matches!(
             p.slug,

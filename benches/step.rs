@@ -1,13 +1,16 @@
 //! Whole-world steps of the canonical scenes, each against the seed design in the same run.
 //!
 //! `cargo bench --bench step`. Throughput is in points per second. verlet runs each scene
-//! twice: at the seed's own settings (one substep of 7 iterations, as the seed loop does) and
-//! at verlet's defaults (8 substeps of 2 iterations, which buy far more accuracy; see
-//! docs/ACCURACY.md). A summary of the ratios follows criterion's report.
+//! at the seed's own settings (one substep of 7 iterations, as the seed loop does) and at
+//! verlet's defaults (8 substeps of 2 iterations, which buy far more accuracy; see
+//! docs/ACCURACY.md); the curtain, hanging and swinging, at the settings that fit the seed's
+//! frame of the same cloth instead (1 x 1 and 2 x 1, beside 8 x 2). A summary of the
+//! ratios follows criterion's report.
 
 #[path = "common/seed.rs"]
 mod seed;
 
+use std::fmt::Write as _;
 use std::hint::black_box;
 
 #[path = "common/report.rs"]
@@ -17,6 +20,7 @@ use report::median;
 use criterion::{Criterion, Throughput};
 use verlet::constraints::{DistanceConstraints, Projection, Solver};
 use verlet::prelude::*;
+use verlet::reference::CurtainStart;
 
 type Build = fn(&mut World);
 
@@ -47,6 +51,37 @@ fn cloth_128(w: &mut World) {
     scene::cloth(w, links, &ClothSpec::new(vec2(0.0, 0.0), 128, 128)).unwrap();
 }
 
+/// The curtain of docs/ACCURACY.md (128 x 128, 0.02 m, top row pinned) on the default
+/// solver.
+fn curtain_with(w: &mut World, start: CurtainStart) {
+    let links = w
+        .add_stage(DistanceConstraints::new(Projection::Xpbd))
+        .unwrap();
+    verlet::reference::curtain(w, links, (128, 128), start).unwrap();
+}
+
+fn curtain_hanging(w: &mut World) {
+    curtain_with(w, CurtainStart::Hanging);
+}
+
+fn curtain_swinging(w: &mut World) {
+    curtain_with(w, CurtainStart::Sheared);
+}
+
+/// The heavy chain of docs/ACCURACY.md: 20 links of 0.01 m, 1 kg points, 1e5 kg at the
+/// end, on the default solver (the direct one).
+fn heavy_chain(w: &mut World) {
+    let links = w
+        .add_stage(DistanceConstraints::new(Projection::Xpbd))
+        .unwrap();
+    let spec = RopeSpec {
+        point_mass: 1.0,
+        end_mass: Some(1e5),
+        ..RopeSpec::new(vec2(0.0, 0.0), vec2(0.0, -0.2), 20)
+    };
+    scene::rope(w, links, &spec).unwrap();
+}
+
 fn blobs_100(w: &mut World) {
     let l = Layers::add(w, Projection::Xpbd).unwrap();
     // A hundred small rings: the coloured solver interleaves them instead of walking one
@@ -73,7 +108,8 @@ fn seed_scene(name: &str) -> seed::SeedWorld {
     let mut w = seed::SeedWorld::default();
     match name {
         "rope 64" => drop(seed::rope(&mut w, vec2(0.0, 0.0), vec2(3.2, 0.0), 63)),
-        "cloth 128x128" => seed::cloth(&mut w, 128),
+        "cloth 128x128" | "curtain hanging" | "curtain swinging" => seed::cloth(&mut w, 128),
+        "heavy chain" => seed::heavy_chain(&mut w, 20, 0.01, 1e5),
         "100 blobs x 32" => {
             for k in 0..100 {
                 let centre = vec2((k % 10) as f32 * 0.8, 0.5 + (k / 10) as f32 * 0.8);
@@ -85,11 +121,22 @@ fn seed_scene(name: &str) -> seed::SeedWorld {
     w
 }
 
-const SCENES: [(&str, Build); 4] = [
-    ("rope 64", rope_64),
-    ("cloth 128x128", cloth_128),
-    ("100 blobs x 32", blobs_100),
-    ("arm 8", arm_8),
+/// The settings verlet runs a scene at besides the seed's: its defaults.
+const DEFAULTS: &[(u32, u32)] = &[(1, 7), (8, 2)];
+/// The curtain's: what fits the seed's frame, and the defaults.
+const CURTAIN: &[(u32, u32)] = &[(1, 1), (2, 1), (8, 2)];
+
+/// A scene: its name, its builder, and the substeps x iterations verlet runs it at.
+type Scene = (&'static str, Build, &'static [(u32, u32)]);
+
+const SCENES: [Scene; 7] = [
+    ("rope 64", rope_64, DEFAULTS),
+    ("cloth 128x128", cloth_128, DEFAULTS),
+    ("curtain hanging", curtain_hanging, CURTAIN),
+    ("curtain swinging", curtain_swinging, CURTAIN),
+    ("heavy chain", heavy_chain, DEFAULTS),
+    ("100 blobs x 32", blobs_100, DEFAULTS),
+    ("arm 8", arm_8, DEFAULTS),
 ];
 
 /// The scene in motion: stepped 30 frames first.
@@ -109,7 +156,7 @@ fn world(build: Build, substeps: u32, iterations: u32) -> World {
 }
 
 fn benches(c: &mut Criterion) {
-    for (name, build) in SCENES {
+    for (name, build, settings) in SCENES {
         let mut g = c.benchmark_group(format!("step/{name}"));
         let mut s = seed_scene(name);
         for _ in 0..30 {
@@ -119,7 +166,7 @@ fn benches(c: &mut Criterion) {
         g.bench_function("seed design (1 x 7)", |b| {
             b.iter(|| s.step(black_box(1.0 / 60.0)))
         });
-        for (sub, it) in [(1, 7), (8, 2)] {
+        for &(sub, it) in settings {
             let mut w = world(build, sub, it);
             g.throughput(Throughput::Elements(w.points().len() as u64));
             g.bench_function(format!("verlet ({sub} x {it})"), |b| {
@@ -132,21 +179,21 @@ fn benches(c: &mut Criterion) {
 
 fn summary() {
     println!("\nsummary (medians of 15 batches of 10 steps):");
-    for (name, build) in SCENES {
+    for (name, build, settings) in SCENES {
         let mut s = seed_scene(name);
         let seed = median(15, 10, || s.step(1.0 / 60.0));
-        let mut a = world(build, 1, 7);
-        let same = median(15, 10, || a.step(1.0 / 60.0).unwrap());
-        let mut b = world(build, 8, 2);
-        let default = median(15, 10, || b.step(1.0 / 60.0).unwrap());
-        println!(
-            "{name:<15} seed {:>10.1} us; verlet 1 x 7 {:>10.1} us ({:.1}x faster); verlet 8 x 2 {:>10.1} us ({:.1}x the seed's time)",
-            seed.as_secs_f64() * 1e6,
-            same.as_secs_f64() * 1e6,
-            seed.as_secs_f64() / same.as_secs_f64(),
-            default.as_secs_f64() * 1e6,
-            default.as_secs_f64() / seed.as_secs_f64()
-        );
+        let mut line = format!("{name:<16} seed {:>9.1} us;", seed.as_secs_f64() * 1e6);
+        for &(sub, it) in settings {
+            let mut w = world(build, sub, it);
+            let t = median(15, 10, || w.step(1.0 / 60.0).unwrap());
+            let _ = write!(
+                line,
+                " verlet {sub} x {it} {:>9.1} us ({:.2}x the seed's time);",
+                t.as_secs_f64() * 1e6,
+                t.as_secs_f64() / seed.as_secs_f64()
+            );
+        }
+        println!("{}", line.trim_end_matches(';'));
     }
     let mut a = world(rope_64_coloured, 1, 7);
     let same = median(15, 10, || a.step(1.0 / 60.0).unwrap());

@@ -7,6 +7,10 @@
 //! 20 degrees so it swings (worst strain over 2 s), each with and without tethers. `inf`
 //! marks a run that overflowed. The curtain is `verlet::reference::curtain`.
 //!
+//! A second table measures a candidate the mesh solver was chosen over: Chebyshev
+//! semi-iterative acceleration (Wang 2015) of the coloured solver's iterations, written
+//! here as a stage of its own that runs after the links in every iteration.
+//!
 //! `cargo run --release --example curtain`
 
 #[path = "../benches/common/seed.rs"]
@@ -14,12 +18,119 @@ mod seed;
 
 use std::time::Instant;
 
-use verlet::constraints::{Projection, Solver};
-use verlet::reference::{CurtainStart, Settings, curtain_strain};
+use verlet::constraints::{DistanceConstraints, Projection, Solver};
+use verlet::prelude::*;
+use verlet::reference::{CurtainStart, Settings, curtain, curtain_strain, max_strain};
+use verlet::{CoreError, PointsMut};
 
 const N: usize = 128;
 const FRAMES: usize = 120;
 const DT: f32 = 1.0 / 60.0;
+
+/// Chebyshev semi-iterative acceleration over the iterations of each substep (Wang 2015,
+/// "A Chebyshev semi-iterative approach for accelerating projective and position-based
+/// dynamics"): after iteration `k` of the other stages has moved the points to `x^`, each
+/// point goes to `omega_k (x^ - x_(k-1)) + x_(k-1)`, with `omega_0 = 1`,
+/// `omega_1 = 2 / (2 - rho^2)` and `omega_k = 4 / (4 - rho^2 omega_(k-1))`, where `rho`
+/// estimates the spectral radius of one iteration.
+struct Chebyshev {
+    rho: f32,
+    omega: f32,
+    /// Each point after the iteration before last, and after the last.
+    older: Vec<Vec2>,
+    old: Vec<Vec2>,
+}
+
+impl Chebyshev {
+    fn new(rho: f32) -> Self {
+        Chebyshev {
+            rho,
+            omega: 1.0,
+            older: Vec::new(),
+            old: Vec::new(),
+        }
+    }
+}
+
+impl Stage for Chebyshev {
+    fn name(&self) -> &str {
+        "chebyshev"
+    }
+
+    /// After the links, in every iteration.
+    fn phase(&self) -> Phase {
+        Phase::Contact
+    }
+
+    fn has_work(&self) -> bool {
+        true
+    }
+
+    fn has_velocity_work(&self) -> bool {
+        false
+    }
+
+    fn validate(&self, _: usize) -> Result<(), CoreError> {
+        Ok(())
+    }
+
+    fn begin_substep(&mut self, points: &mut PointsMut<'_>, _: &StepContext) {
+        let now = (0..points.len()).map(|i| points.position(i));
+        self.older.clear();
+        self.older.extend(now);
+        self.old.clone_from(&self.older);
+    }
+
+    fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
+        let r2 = self.rho * self.rho;
+        self.omega = match ctx.iteration {
+            0 => 1.0,
+            1 => 2.0 / (2.0 - r2),
+            _ => 4.0 / (4.0 - r2 * self.omega),
+        };
+        for i in 0..points.len() {
+            if points.inv_mass(i) == 0.0 {
+                continue;
+            }
+            let x = self.older[i] + (points.position(i) - self.older[i]) * self.omega;
+            points.set_position(i, x);
+            (self.older[i], self.old[i]) = (self.old[i], x);
+        }
+    }
+}
+
+/// The curtain from `start` on the coloured solver at `substeps` x `iterations`, with
+/// Chebyshev acceleration of estimate `rho`: the strain `curtain_strain` reports, and the
+/// time per frame in ms.
+fn chebyshev_curtain(start: CurtainStart, rho: f32, substeps: u32, iterations: u32) -> (f32, f64) {
+    let config = WorldConfig {
+        substeps,
+        iterations,
+        ..WorldConfig::default()
+    };
+    let mut w = World::new(config).expect("valid settings");
+    w.set_profiling(false);
+    let links = w
+        .add_stage(DistanceConstraints::new(Projection::Xpbd))
+        .expect("a new stage");
+    w.edit_stage(links, |d, _| d.set_solver(Solver::Coloured))
+        .expect("an empty set");
+    curtain(&mut w, links, (N, N), start).expect("a valid curtain");
+    w.add_stage(Chebyshev::new(rho)).expect("a new stage");
+    let (mut worst, mut time) = (0.0f32, 0.0f64);
+    for _ in 0..FRAMES {
+        let t = Instant::now();
+        w.step(DT).expect("a valid step");
+        time += t.elapsed().as_secs_f64();
+        if start == CurtainStart::Sheared {
+            worst = worst.max(max_strain(&w, links));
+        }
+    }
+    if start == CurtainStart::Hanging {
+        worst = max_strain(&w, links);
+    }
+    (worst, time * 1e3 / FRAMES as f64)
+}
 
 fn main() {
     let mut seed = seed::SeedWorld::default();
@@ -52,6 +163,23 @@ fn main() {
                 println!(
                     "| {start_name} | {name} | {substeps} x {iterations} | {:.2e} | {ms:.2} | {:.2} |",
                     o.error,
+                    ms / budget
+                );
+            }
+        }
+    }
+    println!("\ncandidate: the coloured solver with Chebyshev acceleration (Wang 2015)\n");
+    println!("| start | rho | setting | max strain | ms per frame | x budget |");
+    println!("|---|---|---|---|---|---|");
+    for (start, start_name) in [
+        (CurtainStart::Hanging, "at rest"),
+        (CurtainStart::Sheared, "swinging"),
+    ] {
+        for rho in [0.9, 0.99, 0.999] {
+            for (substeps, iterations) in [(1, 8), (1, 16), (2, 4), (4, 2)] {
+                let (worst, ms) = chebyshev_curtain(start, rho, substeps, iterations);
+                println!(
+                    "| {start_name} | {rho} | {substeps} x {iterations} | {worst:.2e} | {ms:.2} | {:.2} |",
                     ms / budget
                 );
             }

@@ -327,14 +327,14 @@ mod problems {
         Sheared,
     }
 
-    /// The curtain of docs/ACCURACY.md: `n` x `n` points 0.02 m apart, 0.01 kg each, the
-    /// whole top row pinned, structural links only (none between two pinned points), added
-    /// to `links` point by point, row by row: the link to the right, then the link down.
-    /// Returns the links' indices.
+    /// The curtain of docs/ACCURACY.md: `columns` x `rows` points (128 x 128 there) 0.02 m
+    /// apart, 0.01 kg each, the whole top row pinned, structural links only (none between
+    /// two pinned points), added to `links` point by point, row by row: the link to the
+    /// right, then the link down. Returns the links' indices.
     pub fn curtain(
         world: &mut World,
         links: StageHandle<DistanceConstraints>,
-        n: usize,
+        (columns, rows): (usize, usize),
         start: CurtainStart,
     ) -> Result<std::ops::Range<usize>, WorldError> {
         let spacing = 0.02f32;
@@ -342,23 +342,27 @@ mod problems {
             CurtainStart::Hanging => 0.0,
             CurtainStart::Sheared => 20f32.to_radians(),
         };
-        let pts: Vec<Point> = (0..n * n)
+        let pts: Vec<Point> = (0..columns * rows)
             .map(|k| {
-                let (i, j) = ((k % n) as f32, (k / n) as f32);
+                let (i, j) = ((k % columns) as f32, (k / columns) as f32);
                 let at = vec2(i + j * tilt.sin(), -j * tilt.cos()) * spacing;
                 let p = Point::new(at);
-                if k < n { p.pinned() } else { p.with_mass(0.01) }
+                if k < columns {
+                    p.pinned()
+                } else {
+                    p.with_mass(0.01)
+                }
             })
             .collect();
         let first = world.add_points(&pts)?.start;
-        let id = |i: usize, j: usize| first + j * n + i;
-        let mut pairs = Vec::with_capacity(2 * n * n);
-        for j in 0..n {
-            for i in 0..n {
-                if i + 1 < n && j > 0 {
+        let id = |i: usize, j: usize| first + j * columns + i;
+        let mut pairs = Vec::with_capacity(2 * columns * rows);
+        for j in 0..rows {
+            for i in 0..columns {
+                if i + 1 < columns && j > 0 {
                     pairs.push((id(i, j), id(i + 1, j), Link::rigid()));
                 }
-                if j + 1 < n {
+                if j + 1 < rows {
                     pairs.push((id(i, j), id(i, j + 1), Link::rigid()));
                 }
             }
@@ -398,7 +402,7 @@ mod problems {
         seconds: f32,
     ) -> Outcome {
         let (mut w, l) = s.world();
-        curtain(&mut w, l.links, n, start).expect("valid curtain");
+        curtain(&mut w, l.links, (n, n), start).expect("valid curtain");
         if tethers {
             scene::tethers(&mut w, l.links).expect("valid tethers");
         }

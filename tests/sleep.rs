@@ -544,3 +544,38 @@ fn an_edit_wakes_only_the_bodies_it_concerns() {
     w.step(DT).unwrap();
     assert_eq!(w.islands(), islands - 1);
 }
+
+#[test]
+fn a_tethered_cloth_sleeps_and_a_push_wakes_it_with_its_tethers() {
+    // A hanging 12 x 12 cloth with tethers: the tethers join each point to its pin, so the
+    // cloth is one body; it falls asleep, stays exactly put, and a force on its bottom
+    // corner wakes it, tethers and all.
+    let (mut w, l) = sleepy_world();
+    let spec = ClothSpec {
+        spacing: 0.02,
+        ..ClothSpec::new(vec2(0.0, 1.0), 12, 12)
+    };
+    let cloth = scene::cloth(&mut w, l.links, &spec).unwrap();
+    let tethers = scene::tethers(&mut w, l.links).unwrap();
+    assert!(settle(&mut w).is_some(), "the cloth came to rest");
+    let still = positions(&w, cloth.points.clone());
+    for _ in 0..30 {
+        w.step(DT).unwrap();
+    }
+    assert_eq!(positions(&w, cloth.points.clone()), still);
+    let corner = cloth.point(11, 11);
+    w.apply_force(corner, vec2(50.0, 0.0)).unwrap();
+    w.step(DT).unwrap();
+    assert!(!asleep(&w, cloth.points.clone()));
+    assert_ne!(positions(&w, cloth.points.clone()), still);
+    // Awake again, the tethers hold: no point is past its rest path from its pin.
+    for _ in 0..30 {
+        w.step(DT).unwrap();
+    }
+    let t = w.stage(tethers).unwrap();
+    for k in 0..t.len() {
+        let (p, a, max) = t.tether(k).unwrap();
+        let d = (w.points().position(p).unwrap() - w.points().position(a).unwrap()).norm();
+        assert!(d <= max * (1.0 + 1e-5), "tether {k}: {d} m of {max} m");
+    }
+}

@@ -248,3 +248,21 @@ pub fn arm(w: &mut SeedWorld, root: Vec2, segments: usize, length: f32, target: 
     let chain = rope(w, root, end, segments);
     w.constraints.push(Box::new(Reach { chain, target }));
 }
+
+/// A chain of `segments` links of `length` m hung straight down from a pin, 1 kg points,
+/// the last point of mass `end_mass` kg.
+pub fn heavy_chain(w: &mut SeedWorld, segments: usize, length: f32, end_mass: f32) {
+    let pts: Vec<ParticleRef> = (0..=segments)
+        .map(|k| {
+            let inv_mass = match k {
+                0 => 0.0,
+                k if k == segments => 1.0 / end_mass,
+                _ => 1.0,
+            };
+            w.particle(vec2(0.0, -(k as f32) * length), inv_mass, 0.0)
+        })
+        .collect();
+    for pair in pts.windows(2) {
+        w.stick(&pair[0], &pair[1]);
+    }
+}
