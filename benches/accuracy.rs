@@ -395,11 +395,22 @@ fn within_budget(runs: &[Run], series: &[Series], budget: f64) {
         let se = series[r.series];
         se.solver == Solver::Auto && !se.tethers
     };
-    if let (Some(best), Some(ours)) = (best_of(&|_| true), best_of(&default)) {
-        println!(
-            "    the default's strain is {:.2}x the best's within the budget",
-            ours.error / best.error.max(f64::MIN_POSITIVE)
-        );
+    // A strain below f32's epsilon is rounding: such strains count as equal.
+    let floor = f64::from(f32::EPSILON);
+    let untethered = |r: &Run| !series[r.series].tethers;
+    for (what, keep) in [
+        (
+            "every solver, no tethers",
+            &untethered as &dyn Fn(&Run) -> bool,
+        ),
+        ("every solver, tethers or not", &|_: &Run| true),
+    ] {
+        if let (Some(best), Some(ours)) = (best_of(keep), best_of(&default)) {
+            println!(
+                "    the default's strain is {:.2}x the best's within the budget ({what}; strains below {floor:.1e} taken as {floor:.1e})",
+                ours.error.max(floor) / best.error.max(floor)
+            );
+        }
     }
 }
 
