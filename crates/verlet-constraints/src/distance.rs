@@ -737,6 +737,14 @@ use crate::kernel::{PBD, SHAKE, XPBD, project};
 /// run with the old threshold). At 0.9 it strains less at every added iteration there.
 pub(crate) const SHAKE_MIN_COS: f32 = 0.9;
 
+/// [`SHAKE_MIN_COS`] for the direct solver, which keeps start directions up to 60 degrees:
+/// it takes back any SHAKE step that leaves the tree's worst residual larger, so a step
+/// along directions turned too far cannot pile up. At 0.9 too, the swinging rope of
+/// `docs/ACCURACY.md` with SHAKE at one substep was 3.1e-2 m RMS from the converged run
+/// against 1.2e-2 m at 0.5 (`cargo bench --bench accuracy`), with no setting of the sweep
+/// getting worse with iterations at either.
+const DIRECT_SHAKE_MIN_COS: f32 = 0.5;
+
 impl DistanceConstraints {
     /// One Gauss-Seidel sweep in insertion order, for one projection.
     fn sweep<const MODE: u8, const BACK: bool>(
@@ -1425,7 +1433,7 @@ impl DistanceConstraints {
             if start_dirs {
                 let g = self.grad0[k];
                 let c0 = dot(n, g);
-                if c0 >= SHAKE_MIN_COS {
+                if c0 >= DIRECT_SHAKE_MIN_COS {
                     (along, cos) = (g, c0);
                 }
             }
