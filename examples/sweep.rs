@@ -1,5 +1,6 @@
 //! The stability sweep: every projection and distance solver, 1 to 32 substeps x 1 to 4
-//! iterations, on five scenes, each run for 2 s at 60 Hz with no damping. For each scene,
+//! iterations (1 to 2 on the largest scene), on six scenes, each run for 2 s at 60 Hz with
+//! no damping. For each scene,
 //! projection and solver it prints the worst strain (|length - rest| / rest over every
 //! link, after any frame) over the whole sweep, the settings where it passed 100 %, the
 //! ones that diverged (a value stopped being finite, or the world repaired a point), and
@@ -8,12 +9,13 @@
 //! The scenes: `chain` (128 points 0.02 m apart, 0.01 kg, pinned at the top, released 20
 //! degrees from the vertical), `heavy` (10 links of 0.1 m, 1 kg points, 1000 kg at the end,
 //! released horizontal), `mesh` (the curtain of `verlet::reference::curtain`, 24 wide and
-//! 128 tall, released sheared), `ring` (32 points on a 0.3 m circle, links only, hung from
-//! one point) and `block` (24 x 24 points 0.02 m apart with both diagonals, free, dropped
-//! from 0.5 m onto the ground).
+//! 128 tall, released sheared), `curtain` (the whole 128 x 128 curtain, released sheared:
+//! the sweep, 1 to 32 substeps x 1 or 2 iterations), `ring` (32 points on a 0.3 m
+//! circle, links only, hung from one point) and `block` (24 x 24 points 0.02 m apart with
+//! both diagonals, free, dropped from 0.5 m onto the ground).
 //!
-//! `cargo run --release --example sweep` runs them all (a quarter of an hour on two
-//! cores); `cargo run --release --example sweep -- chain ring` runs some.
+//! `cargo run --release --example sweep` runs them all (13 minutes on two cores);
+//! `cargo run --release --example sweep -- chain ring` runs some.
 
 use std::f32::consts::TAU;
 
@@ -22,7 +24,7 @@ use verlet::prelude::*;
 use verlet::reference::{CurtainStart, curtain, max_strain};
 
 const SUBSTEPS: [u32; 10] = [1, 2, 3, 4, 6, 8, 12, 16, 24, 32];
-const SCENES: [&str; 5] = ["chain", "heavy", "mesh", "ring", "block"];
+const SCENES: [&str; 6] = ["chain", "heavy", "mesh", "curtain", "ring", "block"];
 
 /// `scene` in a world of `substeps` x `iterations`, its links on `solver` with
 /// `projection`; `None` when the solver refuses the links (the direct solver, a loop).
@@ -53,6 +55,7 @@ fn build(
             scene::rope(&mut w, l.links, &spec).map(drop)
         }
         "mesh" => curtain(&mut w, l.links, (24, 128), CurtainStart::Sheared).map(drop),
+        "curtain" => curtain(&mut w, l.links, (128, 128), CurtainStart::Sheared).map(drop),
         "ring" => {
             let n = 32;
             let ring: Vec<Point> = (0..n)
@@ -115,6 +118,7 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|");
     for scene in scenes {
+        let most = if scene == "curtain" { 2 } else { 4 };
         for projection in projections {
             for solver in solvers {
                 let (mut worst, mut at) = (0.0f32, (0, 0));
@@ -122,7 +126,7 @@ fn main() {
                 let mut refused = false;
                 for substeps in SUBSTEPS {
                     let mut before = None;
-                    for iterations in 1..=4 {
+                    for iterations in 1..=most {
                         let Some((mut w, links)) =
                             build(scene, projection, solver, (substeps, iterations))
                         else {
@@ -164,9 +168,10 @@ fn main() {
                     }
                 };
                 println!(
-                    "| {scene} | {projection:?} | {solver:?} | {worst:.2e} ({}x{}) | {over} of 40 | {} | {} |",
+                    "| {scene} | {projection:?} | {solver:?} | {worst:.2e} ({}x{}) | {over} of {} | {} | {} |",
                     at.0,
                     at.1,
+                    SUBSTEPS.len() * most as usize,
                     list(&diverged),
                     list(&worse)
                 );
