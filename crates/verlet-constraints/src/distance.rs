@@ -892,11 +892,12 @@ impl DistanceConstraints {
 ///
 /// Newton converges quadratically only once the residual is within about
 /// `1 / (|J^+| |C''|)`, and on a long chain that radius is small: the pseudo-inverse grows
-/// with the number of links and the curvature of a link is `1 / rest`. A 127-link chain
-/// swinging at one 60 Hz substep starts each substep far outside it and needs 5 to 16
-/// steps there; capped at 4 it kept a third of its error each substep and ended stretched
-/// 31 times its length, at 16 it holds to 2.5 % (`cargo run --release --example curtain`).
-/// Steps stop as soon as the tree holds, so a chain near rest still takes one or two.
+/// with the number of links and the curvature of a link is `1 / rest`. The 127-link chains
+/// of a curtain swinging at one 60 Hz substep start each substep far outside it, where the
+/// residual falls only three- to fivefold per step; capped at 4 steps the curtain ended
+/// stretched 31 times its links' length, at 16 it holds to 2.7 %
+/// (`cargo run --release --example curtain`). Steps stop as soon as the tree holds, so a
+/// chain near rest still takes one or two.
 const MAX_NEWTON_STEPS: usize = 16;
 
 /// The direct solver stops stepping a tree once every link is within this fraction of its
