@@ -1061,8 +1061,9 @@ impl DistanceConstraints {
         self.scratch = sc;
     }
 
-    /// Up to `steps` Newton steps on each of the chains `group` names (PBD or XPBD; up to
-    /// [`CHAIN_LANES`] trees, `u32::MAX` for an empty lane), each step two passes along a
+    /// Up to [`MAX_NEWTON_STEPS`] Newton steps on each of the chains `group` names (PBD or
+    /// XPBD; up to [`CHAIN_LANES`] trees, `u32::MAX` for an empty lane; a soft PBD chain
+    /// takes one), each step two passes along a
     /// chain: the first measures every link and eliminates as it goes (the Thomas
     /// algorithm on the symmetric tridiagonal system, the coupling of links `q - 1` and `q`
     /// being `-w (n_(q-1) . n_q)` at the point they share), the second substitutes back and
