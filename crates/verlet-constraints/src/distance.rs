@@ -734,15 +734,16 @@ use crate::kernel::{PBD, SHAKE, XPBD, project};
 /// threshold at 60 degrees (cos 0.5), that sideways push made more iterations worse: on a
 /// 128-link chain swinging at one substep, Gauss-Seidel stretched it 16 times its length
 /// at one iteration and 63 times at two (`cargo run --release --example sweep -- chain`,
-/// run with the old threshold). At 0.9 it strains less at every added iteration there.
+/// run with the old threshold). At 0.9 it strains less at every added iteration there
+/// (`more_iterations_never_stretch_a_chain_more`).
 pub(crate) const SHAKE_MIN_COS: f32 = 0.9;
 
 /// [`SHAKE_MIN_COS`] for the direct solver, which keeps start directions up to 60 degrees:
 /// it takes back any SHAKE step that leaves the tree's worst residual larger, so a step
 /// along directions turned too far cannot pile up. At 0.9 too, the swinging rope of
 /// `docs/ACCURACY.md` with SHAKE at one substep was 3.1e-2 m RMS from the converged run
-/// against 1.2e-2 m at 0.5 (`cargo bench --bench accuracy`), with no setting of the sweep
-/// getting worse with iterations at either.
+/// against 1.2e-2 m at 0.5 (`cargo bench --bench accuracy`), and at either no setting of
+/// the sweep more than doubled its strain with an added iteration.
 const DIRECT_SHAKE_MIN_COS: f32 = 0.5;
 
 impl DistanceConstraints {
