@@ -223,25 +223,31 @@ fn problems() -> Vec<Problem> {
             kind: Kind::Points,
             measure: Box::new(move |s, _| first(ik_reach(s))),
         },
-        Problem {
-            slug: "curtain_rest",
-            title: "curtain (128 x 128, hanging): largest strain after 2 s",
-            unit: "",
-            kind: Kind::Mesh,
-            measure: Box::new(move |s, t| {
-                first(curtain_strain(s, CURTAIN, CurtainStart::Hanging, t, 2.0))
-            }),
-        },
-        Problem {
-            slug: "curtain_swinging",
-            title: "curtain (128 x 128, released sheared 20 deg): largest strain over 2 s",
-            unit: "",
-            kind: Kind::Mesh,
-            measure: Box::new(move |s, t| {
-                first(curtain_strain(s, CURTAIN, CurtainStart::Sheared, t, 2.0))
-            }),
-        },
+        curtain_problem(
+            "curtain_rest",
+            "curtain (128 x 128, hanging): largest strain after 2 s",
+            CurtainStart::Hanging,
+        ),
+        curtain_problem(
+            "curtain_swinging",
+            "curtain (128 x 128, released sheared 20 deg): largest strain over 2 s",
+            CurtainStart::Sheared,
+        ),
     ]
+}
+
+/// The curtain from `start`, strain over 2 s (`reference::curtain_strain`).
+fn curtain_problem(slug: &'static str, title: &'static str, start: CurtainStart) -> Problem {
+    Problem {
+        slug,
+        title,
+        unit: "",
+        kind: Kind::Mesh,
+        measure: Box::new(move |s, t| {
+            let o = curtain_strain(s, CURTAIN, start, t, 2.0);
+            (o.error, o.time_per_frame)
+        }),
+    }
 }
 
 fn series_of(p: &Problem) -> Vec<Series> {

@@ -18,9 +18,9 @@ mod seed;
 
 use std::time::Instant;
 
-use verlet::constraints::{DistanceConstraints, Projection, Solver};
+use verlet::constraints::{Projection, Solver};
 use verlet::prelude::*;
-use verlet::reference::{CurtainStart, Settings, curtain, curtain_strain, max_strain};
+use verlet::reference::{CurtainStart, Outcome, Settings, curtain_strain, curtain_strain_with};
 use verlet::{CoreError, PointsMut};
 
 const N: usize = 128;
@@ -100,36 +100,12 @@ impl Stage for Chebyshev {
 }
 
 /// The curtain from `start` on the coloured solver at `substeps` x `iterations`, with
-/// Chebyshev acceleration of estimate `rho`: the strain `curtain_strain` reports, and the
-/// time per frame in ms.
-fn chebyshev_curtain(start: CurtainStart, rho: f32, substeps: u32, iterations: u32) -> (f32, f64) {
-    let config = WorldConfig {
-        substeps,
-        iterations,
-        ..WorldConfig::default()
-    };
-    let mut w = World::new(config).expect("valid settings");
-    w.set_profiling(false);
-    let links = w
-        .add_stage(DistanceConstraints::new(Projection::Xpbd))
-        .expect("a new stage");
-    w.edit_stage(links, |d, _| d.set_solver(Solver::Coloured))
-        .expect("an empty set");
-    curtain(&mut w, links, (N, N), start).expect("a valid curtain");
-    w.add_stage(Chebyshev::new(rho)).expect("a new stage");
-    let (mut worst, mut time) = (0.0f32, 0.0f64);
-    for _ in 0..FRAMES {
-        let t = Instant::now();
-        w.step(DT).expect("a valid step");
-        time += t.elapsed().as_secs_f64();
-        if start == CurtainStart::Sheared {
-            worst = worst.max(max_strain(&w, links));
-        }
-    }
-    if start == CurtainStart::Hanging {
-        worst = max_strain(&w, links);
-    }
-    (worst, time * 1e3 / FRAMES as f64)
+/// Chebyshev acceleration of estimate `rho`: what `curtain_strain` reports.
+fn chebyshev_curtain(start: CurtainStart, rho: f32, substeps: u32, iterations: u32) -> Outcome {
+    let s = Settings::new(Projection::Xpbd, substeps, iterations).with_solver(Solver::Coloured);
+    curtain_strain_with(&s, N, start, FRAMES as f32 * DT, |w, _| {
+        w.add_stage(Chebyshev::new(rho)).expect("a new stage");
+    })
 }
 
 fn main() {
@@ -177,9 +153,11 @@ fn main() {
     ] {
         for rho in [0.9, 0.99, 0.999] {
             for (substeps, iterations) in [(1, 8), (1, 16), (2, 4), (4, 2)] {
-                let (worst, ms) = chebyshev_curtain(start, rho, substeps, iterations);
+                let o = chebyshev_curtain(start, rho, substeps, iterations);
+                let ms = o.time_per_frame.as_secs_f64() * 1e3;
                 println!(
-                    "| {start_name} | {rho} | {substeps} x {iterations} | {worst:.2e} | {ms:.2} | {:.2} |",
+                    "| {start_name} | {rho} | {substeps} x {iterations} | {:.2e} | {ms:.2} | {:.2} |",
+                    o.error,
                     ms / budget
                 );
             }

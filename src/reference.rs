@@ -373,13 +373,21 @@ mod problems {
     /// The worst strain `|length - rest| / rest` over every link of `links`: infinite if
     /// a length is not finite.
     pub fn max_strain(world: &World, links: StageHandle<DistanceConstraints>) -> f32 {
-        let Ok(d) = world.stage(links) else {
-            return f32::NAN;
-        };
-        (0..d.len())
+        match world.stage(links) {
+            Ok(d) => link_strain(d, world.points()),
+            Err(_) => f32::NAN,
+        }
+    }
+
+    /// [`max_strain`] of a set of links over any point storage, for a set stepped by hand.
+    pub fn link_strain<S: crate::PointStorage + ?Sized>(
+        links: &DistanceConstraints,
+        points: &S,
+    ) -> f32 {
+        (0..links.len())
             .map(|k| {
-                let rest = d.rest_length(k).unwrap_or(1.0).max(f32::MIN_POSITIVE);
-                (d.length(world.points(), k).unwrap_or(f32::INFINITY) - rest).abs() / rest
+                let rest = links.rest_length(k).unwrap_or(1.0).max(f32::MIN_POSITIVE);
+                (links.length(points, k).unwrap_or(f32::INFINITY) - rest).abs() / rest
             })
             .fold(0.0, |worst, s| {
                 if s.is_finite() {
@@ -401,11 +409,25 @@ mod problems {
         tethers: bool,
         seconds: f32,
     ) -> Outcome {
+        curtain_strain_with(s, n, start, seconds, |w, links| {
+            if tethers {
+                scene::tethers(w, links).expect("valid tethers");
+            }
+        })
+    }
+
+    /// [`curtain_strain`] with `extra` adding stages of its own to the world once the
+    /// curtain is built (a candidate solver, say), given the curtain's links.
+    pub fn curtain_strain_with(
+        s: &Settings,
+        n: usize,
+        start: CurtainStart,
+        seconds: f32,
+        extra: impl FnOnce(&mut World, StageHandle<DistanceConstraints>),
+    ) -> Outcome {
         let (mut w, l) = s.world();
         curtain(&mut w, l.links, (n, n), start).expect("valid curtain");
-        if tethers {
-            scene::tethers(&mut w, l.links).expect("valid tethers");
-        }
+        extra(&mut w, l.links);
         let frames = (seconds * s.frame_rate) as usize;
         let (mut worst, mut repaired) = (0.0f32, 0usize);
         let spent = run(&mut w, s.dt(), frames, |w| {

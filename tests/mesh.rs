@@ -4,7 +4,7 @@
 
 use verlet::constraints::{DistanceConstraints, Link, Projection, Solver, Tethers};
 use verlet::prelude::*;
-use verlet::reference::{self, CurtainStart, max_strain};
+use verlet::reference::{self, CurtainStart, link_strain, max_strain};
 use verlet::{PointStorage, PointsMut};
 
 /// The curtain of `verlet::reference::curtain`, `n` x `n`, on `solver`; sheared, it swings.
@@ -61,19 +61,7 @@ fn one_forward_sweep_a_substep(n: usize, substeps: u32, frames: usize) -> f32 {
         set.solve(&mut view, &ctx);
         verlet::integrate::commit(&mut points, h);
         if (step + 1) % substeps as usize == 0 {
-            let strain = (0..set.len())
-                .map(|k| {
-                    let rest = set.rest_length(k).unwrap();
-                    (set.length(&points, k).unwrap() - rest).abs() / rest
-                })
-                .fold(0.0f32, |m, s| {
-                    if s.is_finite() {
-                        m.max(s)
-                    } else {
-                        f32::INFINITY
-                    }
-                });
-            worst = worst.max(strain);
+            worst = worst.max(link_strain(&set, &points));
         }
     }
     worst
