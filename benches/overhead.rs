@@ -22,6 +22,7 @@ use std::time::Instant;
 use criterion::Criterion;
 use verlet::constraints::{Area, AreaConstraints, DistanceConstraints, Link, Projection};
 use verlet::prelude::*;
+use verlet::world::step_all;
 
 const DT: f32 = 1.0 / 60.0;
 
@@ -188,6 +189,76 @@ fn summary() {
     );
 }
 
+/// 10,000 small worlds (an 8-link rope each, at the defaults) stepped one by one on this
+/// thread, and with `step_all` on pools of one and two threads: ns per world-frame, the
+/// median of 11 rounds of 10 frames, the three taking turns.
+fn many_worlds() {
+    let build = || -> Vec<World> {
+        (0..10_000)
+            .map(|k| {
+                let mut w = World::new(WorldConfig::default()).expect("valid settings");
+                w.set_profiling(false);
+                let links = w
+                    .add_stage(DistanceConstraints::new(Projection::default()))
+                    .expect("a new stage");
+                let x = 0.001 * k as f32;
+                scene::rope(
+                    &mut w,
+                    links,
+                    &RopeSpec::new(vec2(x, 0.0), vec2(x + 1.0, 0.0), 8),
+                )
+                .expect("a valid rope");
+                w
+            })
+            .collect()
+    };
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .expect("a pool")
+    };
+    let (one, two) = (pool(1), pool(2));
+    let (mut alone, mut on_one, mut on_two) = (build(), build(), build());
+    let frames = 10;
+    let per = |t: Instant, n: usize| t.elapsed().as_secs_f64() * 1e9 / (frames * n) as f64;
+    let mut times = [Vec::new(), Vec::new(), Vec::new()];
+    for _ in 0..11 {
+        let t = Instant::now();
+        for _ in 0..frames {
+            for w in &mut alone {
+                w.step(black_box(DT)).expect("a valid step");
+            }
+        }
+        times[0].push(per(t, alone.len()));
+        for (k, (worlds, pool)) in [(&mut on_one, &one), (&mut on_two, &two)]
+            .into_iter()
+            .enumerate()
+        {
+            let t = Instant::now();
+            pool.install(|| {
+                for _ in 0..frames {
+                    step_all(worlds, black_box(DT)).expect("a valid step");
+                }
+            });
+            times[k + 1].push(per(t, worlds.len()));
+        }
+    }
+    let [a, b, c] = times.map(|mut t| {
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
+    });
+    println!(
+        "\n10,000 worlds, an 8-link rope each at 8 x 2 (ns per world-frame, medians of 11 rounds of 10 frames):"
+    );
+    println!("| one by one | step_all, 1 thread | step_all, 2 threads | 2 threads against 1 |");
+    println!("|---|---|---|---|");
+    println!("| {a:.0} | {b:.0} | {c:.0} | {:.2}x |", b / c);
+}
+
 fn main() {
-    report::main_with_summary(benches, summary);
+    report::main_with_summary(benches, || {
+        summary();
+        many_worlds();
+    });
 }

@@ -15,6 +15,7 @@ fn main() -> Result<(), WorldError> {
         damping: Damping::SEED,
         ..Default::default()
     })?;
+    world.set_profiling(true); // the stats' worst error per stage
     let layers = Layers::add(&mut world, Projection::Xpbd)?;
     layers.add_ground(&mut world, 0.0, Material::new(0.3)?)?;
     let (links, areas) = (layers.links, layers.areas);

@@ -32,6 +32,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (c1, c2) = (vec2(-1.5, 0.0), vec2(1.5, 0.0));
 
     let mut world = World::new(WorldConfig::default())?;
+    world.set_profiling(true); // the stats' worst error per stage
     let single = world.add_point(Point::new(on_rail(c1, 1.0, theta0)))?;
     let left = world.add_point(Point::new(on_rail(c2, 1.0, theta0 - half)))?;
     let right = world.add_point(Point::new(on_rail(c2, 1.0, theta0 + half)))?;

@@ -3,10 +3,13 @@
 //!
 //! Prints, every half second, one number per body that says whether the physics holds —
 //! the blobs' area against their target, the rope's worst stretch, the arm's distance to its
-//! target, the deepest penetration into the ground — and what the step cost. Ends with the
-//! per-stage profile of the last step.
+//! target, the deepest penetration into the ground — and what a step cost, on average over
+//! the half second. Ends with the per-stage profile of one more step, taken with profiling
+//! on ([`World::set_profiling`]; off, as by default, for the others).
 //!
 //! `cargo run --release --example demo`
+
+use std::time::Instant;
 
 use verlet::prelude::*;
 
@@ -67,11 +70,18 @@ fn main() -> Result<(), WorldError> {
     );
     let rest = world.stage(links)?.rest_length(rope.links.start).unwrap();
     let dt = 1.0 / 60.0;
+    let aim = |frame: usize| {
+        let t = frame as f32 * dt;
+        arm_spec.root + vec2((1.5 * t).cos(), (1.5 * t).sin().abs()) * 0.9
+    };
+    let mut stepping = std::time::Duration::ZERO;
     for frame in 1..=300 {
         let t = frame as f32 * dt;
-        let target = arm_spec.root + vec2((1.5 * t).cos(), (1.5 * t).sin().abs()) * 0.9;
+        let target = aim(frame);
         world.edit_stage(chains, |c, _| c.set_target(arm.chain, target))?;
+        let started = Instant::now();
         world.step(dt)?;
+        stepping += started.elapsed();
         if frame % 30 == 0 {
             let a = world.stage(areas)?;
             let pct = |b: &scene::Blob| {
@@ -84,11 +94,11 @@ fn main() -> Result<(), WorldError> {
                 .map(|k| d.length(world.points(), k).unwrap() / rest - 1.0)
                 .fold(0.0f32, f32::max);
             let tip = world.points().position(arm.points.end - 1).unwrap();
-            let pen = world
-                .stats()
-                .stage("planes")
-                .and_then(|s| s.max_error)
-                .unwrap_or(0.0);
+            // The ground is the plane y = 0: a point is in it by its radius less its height.
+            let p = world.points();
+            let pen = (0..p.len())
+                .map(|i| p.radius(i).unwrap() - p.position(i).unwrap().y)
+                .fold(0.0f32, f32::max);
             println!(
                 "{:>5.1} {:>9.3} {:>9.3} {:>12.3}% {:>10.4}m {:>16.1e} {:>10.1}",
                 t,
@@ -96,11 +106,16 @@ fn main() -> Result<(), WorldError> {
                 pct(&blobs[1]),
                 100.0 * stretch,
                 (tip - target).norm(),
-                pen.max(0.0),
-                world.stats().total.as_secs_f64() * 1e6
+                pen,
+                stepping.as_secs_f64() * 1e6 / 30.0
             );
+            stepping = std::time::Duration::ZERO;
         }
     }
-    println!("\nlast step, per stage:\n{}", world.stats());
+    world.set_profiling(true);
+    let target = aim(301);
+    world.edit_stage(chains, |c, _| c.set_target(arm.chain, target))?;
+    world.step(dt)?;
+    println!("\none more step, profiled:\n{}", world.stats());
     Ok(())
 }

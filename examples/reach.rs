@@ -13,6 +13,7 @@ fn main() -> Result<(), WorldError> {
         damping: Damping::from_rate(4.0)?,
         ..Default::default()
     })?;
+    world.set_profiling(true); // the stats' worst error per stage
     let links = world.add_stage(DistanceConstraints::new(Projection::Xpbd))?;
     let chains = world.add_stage(CcdChains::new())?;
     let spec = ArmSpec::new(vec2(0.0, 0.0), 7, 0.2);

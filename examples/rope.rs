@@ -11,6 +11,7 @@ use verlet::prelude::*;
 
 fn main() -> Result<(), WorldError> {
     let mut world = World::new(WorldConfig::default())?;
+    world.set_profiling(true); // the stats' worst error per stage and step time
     // Force output on: the top link's tension is printed below.
     let links = world.add_stage(DistanceConstraints::new(Projection::Xpbd).with_forces(true))?;
     // A rope is one chain: the direct solver holds every link at its length each substep.

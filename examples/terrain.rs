@@ -24,6 +24,7 @@ fn main() -> Result<(), WorldError> {
         damping: Damping::SEED,
         ..Default::default()
     })?;
+    world.set_profiling(true); // the stats' worst error per stage
     let links = world.add_stage(DistanceConstraints::new(Projection::Xpbd))?;
     let areas = world.add_stage(AreaConstraints::new(Projection::Xpbd))?;
 

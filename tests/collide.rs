@@ -238,6 +238,7 @@ fn a_blob_comes_to_rest_on_every_shape_kind_without_sinking_in() {
             ..Default::default()
         })
         .unwrap();
+        w.set_profiling(true); // the stats' worst penetration
         let links = w
             .add_stage(DistanceConstraints::new(Projection::Xpbd))
             .unwrap();

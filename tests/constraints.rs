@@ -272,6 +272,7 @@ fn a_frictionless_plane_keeps_the_tangent_velocity_and_drops_the_normal_one() {
 
 fn arm_world(target: Vec2) -> (World, scene::Arm) {
     let mut w = world(8, 2);
+    w.set_profiling(true); // the stats' worst stretch
     w.set_damping(Damping::from_rate(4.0).unwrap());
     let links = w
         .add_stage(DistanceConstraints::new(Projection::Xpbd))

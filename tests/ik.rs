@@ -393,6 +393,7 @@ fn segment_lengths_are_kept_by_the_combined_solve() {
     // they are back under 1 mm.
     for solver in SOLVERS {
         let (mut w, arm, chains) = arm_world(solver, vec2(1.3, 0.2), 1.0);
+        w.set_profiling(true); // the stats' worst stretch
         let mut tracking = 0.0f32;
         let stretch = |w: &World| w.stats().stage("distance").unwrap().max_error.unwrap();
         for frame in 0..240 {
@@ -705,6 +706,7 @@ fn a_hundred_tentacles_reach_their_targets() {
     // 100 arms of 8 segments, 0.1 m each, on pinned roots 0.5 m apart, under gravity;
     // half of them CCD, half FABRIK, each with its own target.
     let (mut w, links, chains) = ik_world(damped());
+    w.set_profiling(true); // the stats' worst errors
     let target = |k: usize| {
         let a = k as f32 * 0.7;
         vec2(k as f32 * 0.5 + 0.3 * a.cos(), 0.45 + 0.2 * a.sin())

@@ -72,6 +72,7 @@ fn the_coloured_solver_gives_the_same_bits_on_any_number_of_threads() {
 fn the_coloured_solver_holds_a_cloth_as_well_as_insertion_order() {
     let stretch = |solver| {
         let (mut w, cloth, _) = cloth_world(48, 48, solver, Projection::Xpbd);
+        w.set_profiling(true); // the stats' worst stretch
         w.set_damping(Damping::from_rate(2.0).unwrap());
         for frame in 0..120 {
             blow(&mut w, &cloth, frame);
@@ -186,6 +187,7 @@ fn early_out_stops_iterating_once_within_tolerance() {
             ..Default::default()
         };
         let mut w = World::new(config).unwrap();
+        w.set_profiling(true); // the stats' worst stretch
         let links = w
             .add_stage(DistanceConstraints::new(Projection::Xpbd))
             .unwrap();
@@ -261,4 +263,101 @@ fn bodies_asleep_leave_the_bits_of_any_number_of_threads_alone() {
     let (one, partly) = run(1);
     assert!(partly > 10, "the grains slept apart in {partly} steps only");
     assert!(run(2) == (one.clone(), partly) && run(3) == (one, partly));
+}
+
+/// A small world of its own for each `k`: a rope of 8 links, a blob or a falling point,
+/// each started a little differently.
+fn small_world(k: usize) -> World {
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let x = 0.01 * k as f32;
+    match k % 3 {
+        0 => {
+            let links = w
+                .add_stage(DistanceConstraints::new(Projection::Xpbd))
+                .unwrap();
+            scene::rope(
+                &mut w,
+                links,
+                &RopeSpec::new(vec2(x, 0.0), vec2(x + 1.0, 0.2), 8),
+            )
+            .unwrap();
+        }
+        1 => {
+            let links = w
+                .add_stage(DistanceConstraints::new(Projection::Xpbd))
+                .unwrap();
+            let areas = w
+                .add_stage(verlet::constraints::AreaConstraints::new(Projection::Xpbd))
+                .unwrap();
+            scene::blob(&mut w, links, areas, &BlobSpec::new(vec2(x, 2.0), 0.5, 12)).unwrap();
+            let mut planes = Planes::new();
+            planes.add(
+                Plane::new(vec2(0.0, 1.0), vec2(0.0, 0.0)).unwrap(),
+                Material::default(),
+            );
+            w.add_stage(planes).unwrap();
+        }
+        _ => {
+            w.add_point(Point::new(vec2(x, 1.0)).with_velocity(vec2(1.0, 2.0)))
+                .unwrap();
+        }
+    }
+    w
+}
+
+#[test]
+fn a_world_can_be_sent_to_another_thread() {
+    fn send<T: Send>(_: &T) {}
+    let w = small_world(1);
+    send(&w);
+    let moved = std::thread::spawn(move || {
+        let mut w = w;
+        w.step(1.0 / 60.0).unwrap();
+        w
+    })
+    .join()
+    .unwrap();
+    assert_eq!(moved.stats().steps, 1);
+}
+
+#[test]
+fn many_worlds_stepped_together_give_the_bits_of_each_stepped_alone() {
+    let n = 1500;
+    let mut alone: Vec<World> = (0..n).map(small_world).collect();
+    for _ in 0..30 {
+        for w in &mut alone {
+            w.step(1.0 / 60.0).unwrap();
+        }
+    }
+    for threads in [1, 2, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut batch: Vec<World> = (0..n).map(small_world).collect();
+        pool.install(|| {
+            for _ in 0..30 {
+                verlet::world::step_all(&mut batch, 1.0 / 60.0).unwrap();
+            }
+        });
+        for (k, (a, b)) in alone.iter().zip(&batch).enumerate() {
+            assert_eq!(bits(a), bits(b), "world {k} on {threads} threads");
+        }
+    }
+    // The blobs moved and came down on their planes: the batch did real work.
+    let y = alone[1].points().position(0).unwrap().y;
+    assert!(y < 2.0, "the blob fell: {y}");
+}
+
+#[test]
+fn a_batch_refused_by_one_world_steps_none() {
+    let mut worlds: Vec<World> = (0..4).map(small_world).collect();
+    worlds[2].set_substeps(4096).unwrap();
+    let before: Vec<Vec<u32>> = worlds.iter().map(bits).collect();
+    // 4096 substeps of a 2e-6 s frame are shorter than MIN_SUBSTEP for world 2 only.
+    let err = verlet::world::step_all(&mut worlds, 2e-6).unwrap_err();
+    assert!(matches!(err, WorldError::InBatch { index: 2, .. }), "{err}");
+    let after: Vec<Vec<u32>> = worlds.iter().map(bits).collect();
+    assert_eq!(before, after);
+    assert!(worlds.iter().all(|w| w.stats().steps == 0));
 }

@@ -347,7 +347,8 @@ fn bits(w: &World) -> Vec<u32> {
 #[test]
 fn the_same_inputs_give_bit_identical_results() {
     let (mut a, mut b) = (busy_world(), busy_world());
-    b.set_profiling(false);
+    assert!(!b.is_profiling(), "off by default");
+    a.set_profiling(true);
     for k in 0..300 {
         let dt = if k % 3 == 0 { 1.0 / 60.0 } else { 1.0 / 90.0 };
         a.step(dt).unwrap();

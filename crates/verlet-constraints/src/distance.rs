@@ -162,9 +162,8 @@ pub struct DistanceConstraints {
     /// Direct solver (and `Auto` while the set is a forest): the loop check, the chains,
     /// and per-link scratch.
     forest: ForestCheck,
-    trees: TreeLayout,
+    direct: Option<Box<Direct>>,
     trees_dirty: bool,
-    scratch: TreeScratch,
     /// Mesh solver only: the spanning forest and the other links as sets of their own,
     /// built at the first substep after a structural edit or a change of pins.
     mesh: Option<Box<MeshParts>>,
@@ -480,7 +479,7 @@ impl DistanceConstraints {
     fn use_solver(&mut self, in_use: InUse) {
         if in_use != InUse::Direct {
             self.forest = ForestCheck::default();
-            self.trees = TreeLayout::default();
+            self.direct = None;
         }
         if in_use != InUse::Coloured {
             self.colours = ColourLayout::default();
@@ -827,8 +826,10 @@ impl DistanceConstraints {
 
     /// The direct solver's elimination order, after a structural edit.
     fn lay_out_trees(&mut self) {
-        self.trees = layout(&self.a, &self.b);
-        self.scratch.resize(&self.trees);
+        let mut direct = self.direct.take().unwrap_or_default();
+        direct.trees = layout(&self.a, &self.b);
+        direct.scratch.resize(&direct.trees);
+        self.direct = Some(direct);
         self.trees_dirty = false;
     }
 
@@ -921,6 +922,14 @@ fn holds_within_one(rest: f32, at: Vec2) -> f32 {
     holds_within(F4::splat(rest), F4::splat(at.x), F4::splat(at.y)).0[0]
 }
 
+/// The direct solver's state: the trees' elimination order and the scratch they are
+/// solved in, boxed so that a solve takes it out of the set by moving a pointer.
+#[derive(Debug, Clone, Default)]
+struct Direct {
+    trees: TreeLayout,
+    scratch: TreeScratch,
+}
+
 /// Scratch of the direct solver, sized once per edit.
 #[derive(Debug, Clone, Default)]
 struct TreeScratch {
@@ -1010,15 +1019,19 @@ impl DistanceConstraints {
     /// taken back and replaced by the symmetric XPBD step along the current directions.
     /// The check rides on the next step's measurement, so it costs nothing when it passes.
     fn direct<const MODE: u8>(&mut self, points: &mut PointsMut<'_>, inv_dt2: f32) {
-        let mut sc = std::mem::take(&mut self.scratch);
-        let trees = std::mem::take(&mut self.trees);
+        // Out of the set while it is solved: a pointer moved, the trees and scratch not.
+        let Some(mut direct) = self.direct.take() else {
+            return; // laid out at the latest by the first solve
+        };
+        let Direct { trees, scratch: sc } = &mut *direct;
+        let trees = &*trees;
         if MODE != SHAKE {
             for group in &trees.chain_groups {
                 if group[1] == u32::MAX {
                     let t = group[0] as usize;
-                    self.lone_chain_newton::<MODE>(&mut sc, &trees, t, points, inv_dt2);
+                    self.lone_chain_newton::<MODE>(sc, trees, t, points, inv_dt2);
                 } else {
-                    self.chain_newton::<MODE>(&mut sc.chains, &trees, group, points, inv_dt2);
+                    self.chain_newton::<MODE>(&mut sc.chains, trees, group, points, inv_dt2);
                 }
             }
         }
@@ -1026,7 +1039,7 @@ impl DistanceConstraints {
             if MODE != SHAKE && trees.path[t] {
                 continue; // solved above
             }
-            let converge = MODE != PBD || self.rigid_tree(&trees, t);
+            let converge = MODE != PBD || self.rigid_tree(trees, t);
             let steps = if converge { MAX_NEWTON_STEPS } else { 1 };
             // The worst residual before the last step, if that step was along the start
             // directions and so still has to prove itself.
@@ -1036,13 +1049,13 @@ impl DistanceConstraints {
                 if taken == steps && unproven.is_none() {
                     break;
                 }
-                let (worst, holds) = self.measure::<MODE>(&mut sc, &trees, t, points, inv_dt2);
+                let (worst, holds) = self.measure::<MODE>(sc, trees, t, points, inv_dt2);
                 let holds = holds && converge;
                 let mut start_dirs = MODE == SHAKE;
                 if let Some(before) = unproven.take() {
                     if worst > before {
-                        self.apply::<MODE>(&sc, &trees, t, points, -1.0);
-                        self.measure::<MODE>(&mut sc, &trees, t, points, inv_dt2);
+                        self.apply::<MODE>(sc, trees, t, points, -1.0);
+                        self.measure::<MODE>(sc, trees, t, points, inv_dt2);
                         start_dirs = false;
                         taken -= 1;
                     } else if holds || taken == steps {
@@ -1051,15 +1064,14 @@ impl DistanceConstraints {
                 } else if holds {
                     break;
                 }
-                if !self.newton_step::<MODE>(&mut sc, &trees, t, points, inv_dt2, start_dirs) {
+                if !self.newton_step::<MODE>(sc, trees, t, points, inv_dt2, start_dirs) {
                     break; // a degenerate tree is left as it is
                 }
                 taken += 1;
                 unproven = start_dirs.then_some(worst);
             }
         }
-        self.trees = trees;
-        self.scratch = sc;
+        self.direct = Some(direct);
     }
 
     /// Up to [`MAX_NEWTON_STEPS`] Newton steps on each of the chains `group` names (PBD or

@@ -79,6 +79,7 @@ impl Column {
 impl Deref for Column {
     type Target = [f32];
 
+    #[inline]
     fn deref(&self) -> &[f32] {
         // SAFETY: a `Line` is 16 `f32`s with no padding (`repr(C)`, size 64), so the lines
         // are `16 * lines.len() >= len` contiguous, initialised floats.
@@ -87,6 +88,7 @@ impl Deref for Column {
 }
 
 impl DerefMut for Column {
+    #[inline]
     fn deref_mut(&mut self) -> &mut [f32] {
         // SAFETY: as for `deref`, and the borrow is unique.
         unsafe { std::slice::from_raw_parts_mut(self.lines.as_mut_ptr().cast::<f32>(), self.len) }

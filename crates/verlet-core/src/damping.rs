@@ -70,6 +70,10 @@ impl Damping {
     /// The velocity factor over `dt` seconds: `exp(-rate dt)`.
     #[inline]
     pub fn factor(self, dt: f32) -> f32 {
+        // exp(0) is exactly 1: no call into libm for the undamped world.
+        if self.rate == 0.0 {
+            return 1.0;
+        }
         (-self.rate * dt).exp()
     }
 }

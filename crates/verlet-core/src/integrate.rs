@@ -65,6 +65,9 @@ pub fn predict_parallel<S: PointStorage + ?Sized>(
 
 fn predict_slices(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, damping: Damping) {
     let kick = Kick::new(h, h_prev, gravity, damping, true);
+    if s.len() < FEW_POINTS {
+        return predict_loop(s, &kick);
+    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
@@ -107,22 +110,35 @@ fn predict_with<const FORCES: bool>(s: PointSlicesMut<'_>, kick: &Kick) {
         ry,
         ..
     } = s;
-    let Kick {
-        h, h_avg, decay, g, ..
-    } = *kick;
     let (vx, vy) = (&mut vx[..n], &mut vy[..n]);
     let (w, fx, fy, rx, ry) = (&inv_mass[..n], &fx[..n], &fy[..n], &rx[..n], &ry[..n]);
     for i in 0..n {
-        // live = 1 for a dynamic point, 0 for a pinned one, without a branch.
-        let live = if w[i] > 0.0 { 1.0 } else { 0.0 };
-        let keep = 1.0 + live * (decay - 1.0);
-        let push = |f: &[f32]| if FORCES { f[i] * w[i] * h_avg } else { 0.0 };
-        let kx = live * g[0] + push(fx);
-        let ky = live * g[1] + push(fy);
-        // The last commit's rounding residual rides along in the displacement.
-        vx[i] = (vx[i] * keep + kx) * h + rx[i];
-        vy[i] = (vy[i] * keep + ky) * h + ry[i];
+        [vx[i], vy[i]] =
+            predicted::<FORCES>(kick, [vx[i], vy[i]], w[i], [fx[i], fy[i]], [rx[i], ry[i]]);
     }
+}
+
+/// One point's prediction from its velocity `v`, inverse mass `w`, force `f` (read only
+/// with `FORCES`) and commit residual `r`: its displacement.
+#[inline(always)]
+fn predicted<const FORCES: bool>(
+    kick: &Kick,
+    v: [f32; 2],
+    w: f32,
+    f: [f32; 2],
+    r: [f32; 2],
+) -> [f32; 2] {
+    let Kick {
+        h, h_avg, decay, g, ..
+    } = *kick;
+    // live = 1 for a dynamic point, 0 for a pinned one, without a branch.
+    let live = if w > 0.0 { 1.0 } else { 0.0 };
+    let keep = 1.0 + live * (decay - 1.0);
+    let push = |f: f32| if FORCES { f * w * h_avg } else { 0.0 };
+    let kx = live * g[0] + push(f[0]);
+    let ky = live * g[1] + push(f[1]);
+    // The last commit's rounding residual rides along in the displacement.
+    [(v[0] * keep + kx) * h + r[0], (v[1] * keep + ky) * h + r[1]]
 }
 
 /// The constants of one substep's prediction.
@@ -263,6 +279,9 @@ fn commit_in_parts<const FLUSH: bool>(
 /// Commits a substep of length `h`: with `FLUSH`, tiny values go to zero; with a `next`
 /// prediction, each block of points is then predicted for the next substep.
 fn commit_slices<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32, next: Option<&Kick>) -> usize {
+    if s.len() < FEW_POINTS {
+        return commit_points::<FLUSH>(s, h, next);
+    }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
@@ -330,6 +349,59 @@ fn commit_loop<const FLUSH: bool>(mut s: PointSlicesMut<'_>, h: f32, next: Optio
                 },
                 next,
             );
+        }
+    }
+    repaired
+}
+
+/// Below this many points integration runs one point at a time, each point committed and
+/// predicted before the next: the arithmetic of the loops over blocks, and so their bits,
+/// without the cost of setting them up: [`commit_predict`] of one point took 50 ns through
+/// the block loops and 32 this way (a scratch loop on the machine of docs/PERFORMANCE.md).
+const FEW_POINTS: usize = 16;
+
+/// The commit of [`commit_loop`], and the prediction of `next` if there is one, a point at
+/// a time.
+fn commit_points<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32, next: Option<&Kick>) -> usize {
+    let n = s.len();
+    let PointSlicesMut {
+        x,
+        y,
+        vx,
+        vy,
+        inv_mass,
+        fx,
+        fy,
+        rx,
+        ry,
+        ..
+    } = s;
+    let (x, y, vx, vy, rx, ry) = (
+        &mut x[..n],
+        &mut y[..n],
+        &mut vx[..n],
+        &mut vy[..n],
+        &mut rx[..n],
+        &mut ry[..n],
+    );
+    let (w, fx, fy) = (&inv_mass[..n], &fx[..n], &fy[..n]);
+    let mut repaired = 0;
+    for i in 0..n {
+        let (c, ok) = committed::<FLUSH>([x[i], y[i]], [vx[i], vy[i]], [rx[i], ry[i]], h);
+        if ok {
+            [x[i], y[i], vx[i], vy[i], rx[i], ry[i]] = c;
+        } else {
+            vx[i] = 0.0;
+            vy[i] = 0.0;
+            repaired += 1;
+        }
+        if let Some(kick) = next {
+            let (v, r) = ([vx[i], vy[i]], [rx[i], ry[i]]);
+            [vx[i], vy[i]] = if kick.forces {
+                predicted::<true>(kick, v, w[i], [fx[i], fy[i]], r)
+            } else {
+                predicted::<false>(kick, v, w[i], [0.0; 2], r)
+            };
         }
     }
     repaired

@@ -182,11 +182,13 @@ pub struct PointSlices<'a> {
 
 impl PointSlices<'_> {
     /// The number of points.
+    #[inline]
     pub fn len(&self) -> usize {
         self.x.len()
     }
 
     /// Whether there are no points.
+    #[inline]
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()
     }
@@ -232,6 +234,7 @@ pub struct PointSlicesMut<'a> {
 impl<'a> PointSlicesMut<'a> {
     /// The number of points: the shortest slice, should an implementation hand out slices
     /// of different lengths.
+    #[inline]
     pub fn len(&self) -> usize {
         [
             self.x.len(),
@@ -251,6 +254,7 @@ impl<'a> PointSlicesMut<'a> {
     }
 
     /// Whether there are no points.
+    #[inline]
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -293,10 +297,12 @@ impl<'a> PointSlicesMut<'a> {
 /// Slices of a storage are a storage of their own: the integrator and the stages run over
 /// part of the points through them ([`PointSlicesMut::split_at`]).
 impl PointStorage for PointSlicesMut<'_> {
+    #[inline]
     fn len(&self) -> usize {
         PointSlicesMut::len(self)
     }
 
+    #[inline]
     fn slices(&self) -> PointSlices<'_> {
         PointSlices {
             x: self.x,
@@ -312,6 +318,7 @@ impl PointStorage for PointSlicesMut<'_> {
         }
     }
 
+    #[inline]
     fn slices_mut(&mut self) -> PointSlicesMut<'_> {
         PointSlicesMut {
             x: self.x,
@@ -339,6 +346,7 @@ pub trait PointStorage {
     fn len(&self) -> usize;
 
     /// Whether the storage holds no points.
+    #[inline]
     fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -351,14 +359,17 @@ pub trait PointStorage {
 }
 
 impl<T: PointStorage + ?Sized> PointStorage for &mut T {
+    #[inline]
     fn len(&self) -> usize {
         (**self).len()
     }
 
+    #[inline]
     fn slices(&self) -> PointSlices<'_> {
         (**self).slices()
     }
 
+    #[inline]
     fn slices_mut(&mut self) -> PointSlicesMut<'_> {
         (**self).slices_mut()
     }
@@ -422,11 +433,13 @@ impl Points {
     }
 
     /// The number of points.
+    #[inline]
     pub fn len(&self) -> usize {
         self.x.len()
     }
 
     /// Whether there are no points.
+    #[inline]
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()
     }
@@ -655,10 +668,12 @@ impl Points {
 }
 
 impl PointStorage for Points {
+    #[inline]
     fn len(&self) -> usize {
         self.x.len()
     }
 
+    #[inline]
     fn slices(&self) -> PointSlices<'_> {
         PointSlices {
             x: &self.x,
@@ -674,6 +689,7 @@ impl PointStorage for Points {
         }
     }
 
+    #[inline]
     fn slices_mut(&mut self) -> PointSlicesMut<'_> {
         PointSlicesMut {
             x: &mut self.x,
@@ -737,6 +753,7 @@ pub struct PointsParts<'a> {
 impl<'a> PointsMut<'a> {
     /// The solver view over a storage's slices, reading the velocity slots as displacements.
     /// Used by the step protocol ([`crate::integrate`]); slices are cut to the shortest.
+    #[inline]
     pub fn from_slices(s: PointSlicesMut<'a>) -> Self {
         let n = s.len();
         PointsMut {
@@ -868,6 +885,7 @@ pub struct VelocitiesMut<'a> {
 
 impl<'a> VelocitiesMut<'a> {
     /// The velocity view over a storage's slices; slices are cut to the shortest.
+    #[inline]
     pub fn from_slices(s: PointSlicesMut<'a>) -> Self {
         let n = s.len();
         VelocitiesMut {

@@ -45,6 +45,14 @@ pub enum WorldError {
         /// The largest accepted count.
         max: u32,
     },
+    /// [`step_all`](crate::step_all) was refused by one of its worlds, and stepped none.
+    #[error("world {index} of the batch refused the step: {source}")]
+    InBatch {
+        /// The position of the first world that refused, in the slice.
+        index: usize,
+        /// Why it refused.
+        source: Box<WorldError>,
+    },
     /// The thread pool could not be built.
     #[error("could not start the thread pool: {0}")]
     ThreadPool(String),

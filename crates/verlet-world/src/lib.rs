@@ -9,6 +9,7 @@
 //!
 //! // A 2 m rope of 20 links, pinned at one end, dropped from horizontal.
 //! let mut world = World::new(WorldConfig::default())?;
+//! world.set_profiling(true); // time and worst error per stage in the stats
 //! let links = world.add_stage(DistanceConstraints::new(Projection::Xpbd))?;
 //! let rope = scene::rope(&mut world, links, &RopeSpec::new(vec2(0.0, 0.0), vec2(2.0, 0.0), 20))?;
 //! for _ in 0..120 {
@@ -17,7 +18,7 @@
 //! let tip = world.points().position(rope.points.end - 1).unwrap();
 //! assert!(tip.norm() < 2.0 * 1.01, "the rope stretches less than 1 %");
 //! assert!(tip.y < -1.0, "and it has swung down");
-//! println!("{}", world.stats()); // time and worst error per stage
+//! println!("{}", world.stats());
 //! # }
 //! # Ok::<(), verlet_world::WorldError>(())
 //! ```
@@ -42,5 +43,5 @@ pub use error::WorldError;
 pub use stats::{StageStats, StepStats};
 pub use world::{
     FLUSH_EVERY, MAX_ITERATIONS, MAX_SUBSTEPS, MAX_THREADS, MIN_SUBSTEP, PARALLEL_MIN_POINTS,
-    Sleep, StageHandle, World, WorldConfig,
+    Sleep, StageHandle, World, WorldConfig, step_all,
 };

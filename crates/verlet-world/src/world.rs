@@ -6,6 +6,7 @@ use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+use verlet_core::integrate::NextSubstep;
 use verlet_core::island::Edit;
 use verlet_core::{
     Damping, Mass, Point, PointSlicesMut, PointStorage, Points, PointsMut, Stage, StepContext,
@@ -229,7 +230,7 @@ pub struct World {
     /// Stage indices in run order (by phase, then registration).
     order: Vec<u32>,
     /// Scratch: the stages that run this step, in order.
-    active: Vec<u32>,
+    active: Vec<Active>,
     config: WorldConfig,
     /// The previous substep length (s); 0 before the first step.
     last_h: f32,
@@ -280,7 +281,7 @@ impl World {
             islands: Islands::default(),
             forced: false,
             time: 0.0,
-            profiling: true,
+            profiling: false,
             stats: StepStats::default(),
             id: NEXT_WORLD_ID.fetch_add(1, Ordering::Relaxed),
             threads: 1,
@@ -430,10 +431,20 @@ impl World {
         Ok(())
     }
 
-    /// Turns per-stage timing and error measurement on or off (on by default). Off, a step
-    /// reads no clock and measures no error: what a benchmark wants.
+    /// Turns per-stage timing and error measurement on or off (off by default). On, each
+    /// step reads the clock around every stage call and measures every active stage's
+    /// worst error once at its end, into [`World::stats`]: what a profiler or a test of
+    /// accuracy wants, at a price a small world notices (the clock alone is about 20 ns a
+    /// reading, two per stage call). Off, a step reads no clock and measures no error, and
+    /// the stats keep their counts (steps, iterations run, repaired and sleeping points)
+    /// with zero times and no errors. Either way the physics is the same, bit for bit.
     pub fn set_profiling(&mut self, on: bool) {
         self.profiling = on;
+    }
+
+    /// Whether profiling is on ([`World::set_profiling`]).
+    pub fn is_profiling(&self) -> bool {
+        self.profiling
     }
 
     // ----- points -------------------------------------------------------------------
@@ -643,10 +654,24 @@ impl World {
     /// substep would be shorter than [`MIN_SUBSTEP`]. Otherwise the step cannot fail: it
     /// never commits a non-finite position (see [`StepStats::repaired_points`]).
     pub fn step(&mut self, dt: f32) -> Result<(), WorldError> {
+        self.check_time_step(dt)?;
+        self.step_checked(dt);
+        Ok(())
+    }
+
+    /// Whether [`World::step`] accepts `dt`: the error it would return, if any.
+    pub fn check_time_step(&self, dt: f32) -> Result<(), WorldError> {
         let h = dt / self.config.substeps as f32;
-        if !(dt.is_finite() && dt > 0.0 && h >= MIN_SUBSTEP) {
-            return Err(WorldError::InvalidTimeStep(dt));
+        if dt.is_finite() && dt > 0.0 && h >= MIN_SUBSTEP {
+            Ok(())
+        } else {
+            Err(WorldError::InvalidTimeStep(dt))
         }
+    }
+
+    /// [`World::step`] of a `dt` [`World::check_time_step`] accepted.
+    fn step_checked(&mut self, dt: f32) {
+        let h = dt / self.config.substeps as f32;
         if self.config.sleep.is_some() && self.islands.is_stale() {
             self.build_islands();
         }
@@ -659,7 +684,7 @@ impl World {
                 .any(|e| !e.quarantined && e.stage.has_work() && e.stage.keeps_moving())
         {
             self.sleeping_step(dt);
-            return Ok(());
+            return;
         }
         if self.islands.settle() {
             let sleeping = self.islands.sleeping();
@@ -681,10 +706,9 @@ impl World {
                 rayon::join(step, || stay_at_hand(&done, threads - 1));
             });
             self.pool = Some(pool);
-            return Ok(());
+            return;
         }
         self.run_step(dt, h, 1);
-        Ok(())
     }
 
     /// Builds the islands from what the stages couple (see [`Sleep`]).
@@ -705,22 +729,55 @@ impl World {
         });
     }
 
+    /// One step of `substeps` substeps of length `h`: the sequence of the type's docs.
     fn run_step(&mut self, dt: f32, h: f32, threads: u32) {
         let started = self.profiling.then(Instant::now);
+        let plan = self.plan_step(dt, h, threads);
+        let mut tally = Tally {
+            clock: Clock::new(self.profiling),
+            repaired: 0,
+            iterations_run: 0,
+        };
+        for substep in 0..plan.substeps {
+            let ctx = plan.ctx.at(substep, 0);
+            if substep == 0 || !plan.fuse {
+                self.predict(&plan, &mut tally);
+            }
+            self.begin_substep(&ctx, &mut tally);
+            match plan.lone {
+                Some(stage) => self.solve_lone(stage, &ctx, &mut tally),
+                None => self.solve_iterations(&ctx, plan.tolerance, &mut tally),
+            }
+            self.last_h = h;
+            let last = substep + 1 == plan.substeps;
+            if plan.fuse && !last {
+                self.commit_and_predict(&plan, &mut tally);
+            } else {
+                self.commit(&plan, last, &mut tally);
+                self.end_substep(&ctx, &mut tally);
+            }
+        }
+        self.finish_step(&plan, started, tally);
+    }
+
+    /// What a step needs to know before its first substep: which stages run, the substep's
+    /// context, and which of the fast paths it may take. Marks in the stats which stages
+    /// are active.
+    fn plan_step(&mut self, dt: f32, h: f32, threads: u32) -> Plan {
         let WorldConfig {
             gravity,
             damping,
             iterations,
             substeps,
             tolerance,
-            sleep,
+            ..
         } = self.config;
-
         self.active.clear();
         // While bodies sleep, only the stages that leave them alone run. Another stage can
         // only be there when the world is one island, which sleeps whole: it runs then only
         // because a stage moves on its own clock, and must not move what sleeps.
         let some_asleep = self.islands.sleeping_points() > 0;
+        let mut fuse = true;
         for (pos, &i) in self.order.iter().enumerate() {
             let e = &self.stages[i as usize];
             let run = !e.quarantined && e.stage.has_work() && (e.couples || !some_asleep);
@@ -729,121 +786,148 @@ impl World {
             s.time = Duration::ZERO;
             s.max_error = None;
             if run {
-                self.active.push(pos as u32);
-            }
-        }
-        let mut clock = Clock {
-            on: self.profiling,
-            integrate: Duration::ZERO,
-        };
-        let (mut repaired, mut iterations_run) = (0, 0);
-        // Without velocity work between a commit and the next prediction, the two go
-        // through the points together.
-        let fuse = !self.active.iter().any(|&pos| {
-            let i = self.order[pos as usize] as usize;
-            self.stages[i].stage.has_velocity_work()
-        });
-
-        // The only active stage, when the world has no tolerance to check between
-        // iterations: it runs all of a substep's iterations in one call.
-        let lone = match (&self.active[..], tolerance) {
-            ([pos], None) => Some(*pos),
-            _ => None,
-        };
-
-        for substep in 0..substeps {
-            let mut ctx = StepContext::new(h, substeps, iterations, gravity).at(substep, 0);
-            ctx.frame_dt = dt;
-            ctx.threads = threads;
-
-            if substep == 0 || !fuse {
-                let last_h = self.last_h;
-                let (points, awake) = (&mut self.points, awake_runs(&self.islands));
-                clock.integrate(|| {
-                    each_run(points, awake, |s| {
-                        predict(s, h, last_h, gravity, damping, threads);
-                        0
-                    })
+                fuse &= !e.stage.has_velocity_work();
+                self.active.push(Active {
+                    pos,
+                    index: i as usize,
                 });
             }
-            {
-                let mut view = PointsMut::from_slices(self.points.slices_mut());
-                for &pos in &self.active {
-                    let i = self.order[pos as usize] as usize;
-                    let stage = &mut self.stages[i].stage;
-                    clock.stage(&mut self.stats.stages[pos as usize], || {
-                        stage.begin_substep(&mut view, &ctx)
-                    });
-                }
-                if let Some(pos) = lone {
-                    // Nothing runs between a lone stage's iterations.
-                    let stage = &mut self.stages[self.order[pos as usize] as usize].stage;
-                    clock.stage(&mut self.stats.stages[pos as usize], || {
-                        stage.solve_iterations(&mut view, &ctx, iterations)
-                    });
-                    iterations_run += iterations;
-                } else {
-                    for iteration in 0..iterations {
-                        let ctx = ctx.at(substep, iteration);
-                        for &pos in &self.active {
-                            let i = self.order[pos as usize] as usize;
-                            let stage = &mut self.stages[i].stage;
-                            clock.stage(&mut self.stats.stages[pos as usize], || {
-                                stage.solve(&mut view, &ctx)
-                            });
-                        }
-                        iterations_run += 1;
-                        if let Some(tol) = tolerance {
-                            let converged = self.active.iter().all(|&pos| {
-                                let i = self.order[pos as usize] as usize;
-                                self.stages[i]
-                                    .stage
-                                    .residual(&view)
-                                    .is_none_or(|r| r <= tol)
-                            });
-                            if converged {
-                                break;
-                            }
-                        }
-                    }
-                }
+        }
+        let mut ctx = StepContext::new(h, substeps, iterations, gravity);
+        ctx.frame_dt = dt;
+        ctx.threads = threads;
+        Plan {
+            ctx,
+            substeps,
+            tolerance,
+            next: integrate::NextSubstep {
+                h,
+                gravity,
+                damping,
+                forces: self.forced,
+            },
+            fuse,
+            lone: match (&self.active[..], tolerance) {
+                ([only], None) => Some(*only),
+                _ => None,
+            },
+        }
+    }
+
+    /// Integration's first half over the awake points.
+    fn predict(&mut self, plan: &Plan, tally: &mut Tally) {
+        let (h, h_prev, threads) = (plan.ctx.dt, self.last_h, plan.ctx.threads);
+        let NextSubstep {
+            gravity, damping, ..
+        } = plan.next;
+        let (points, awake) = (&mut self.points, awake_runs(&self.islands));
+        tally.clock.integrate(|| {
+            each_run(points, awake, |s| {
+                predict(s, h, h_prev, gravity, damping, threads);
+                0
+            })
+        });
+    }
+
+    /// Every active stage's [`Stage::begin_substep`].
+    fn begin_substep(&mut self, ctx: &StepContext, tally: &mut Tally) {
+        if self.active.is_empty() {
+            return;
+        }
+        let mut view = PointsMut::from_slices(self.points.slices_mut());
+        for &Active { pos, index } in &self.active {
+            let stage = &mut self.stages[index].stage;
+            tally.clock.stage(&mut self.stats.stages[pos], || {
+                stage.begin_substep(&mut view, ctx)
+            });
+        }
+    }
+
+    /// The fast path of a world with one active stage and no tolerance to check: nothing
+    /// runs between that stage's iterations, so it gets all of them in one call.
+    fn solve_lone(&mut self, only: Active, ctx: &StepContext, tally: &mut Tally) {
+        let mut view = PointsMut::from_slices(self.points.slices_mut());
+        let stage = &mut self.stages[only.index].stage;
+        let iterations = ctx.iterations;
+        tally.clock.stage(&mut self.stats.stages[only.pos], || {
+            stage.solve_iterations(&mut view, ctx, iterations)
+        });
+        tally.iterations_run += iterations;
+    }
+
+    /// The substep's iterations: every active stage's [`Stage::solve`] in turn, until the
+    /// iterations run out or, with a `tolerance`, every stage's residual is within it.
+    fn solve_iterations(&mut self, ctx: &StepContext, tolerance: Option<f32>, tally: &mut Tally) {
+        if self.active.is_empty() {
+            tally.iterations_run += ctx.iterations;
+            return;
+        }
+        let mut view = PointsMut::from_slices(self.points.slices_mut());
+        for iteration in 0..ctx.iterations {
+            let ctx = ctx.at(ctx.substep, iteration);
+            for &Active { pos, index } in &self.active {
+                let stage = &mut self.stages[index].stage;
+                tally
+                    .clock
+                    .stage(&mut self.stats.stages[pos], || stage.solve(&mut view, &ctx));
             }
-            let last = substep + 1 == substeps;
-            self.last_h = h;
-            if fuse && !last {
-                let next = integrate::NextSubstep {
-                    h,
-                    gravity,
-                    damping,
-                    forces: self.forced,
-                };
-                let (points, awake) = (&mut self.points, awake_runs(&self.islands));
-                repaired += clock
-                    .integrate(|| each_run(points, awake, |s| commit_predict(s, h, next, threads)));
-                continue;
-            }
-            // Every FLUSH_EVERY steps the last commit also flushes values too small to
-            // matter.
-            let flush = last && self.stats.steps.is_multiple_of(FLUSH_EVERY);
-            let (points, awake) = (&mut self.points, awake_runs(&self.islands));
-            repaired +=
-                clock.integrate(|| each_run(points, awake, |s| commit(s, h, threads, flush)));
-            {
-                let mut view = VelocitiesMut::from_slices(self.points.slices_mut());
-                for &pos in &self.active {
-                    let i = self.order[pos as usize] as usize;
-                    let stage = &mut self.stages[i].stage;
-                    clock.stage(&mut self.stats.stages[pos as usize], || {
-                        stage.end_substep(&mut view, &ctx)
-                    });
+            tally.iterations_run += 1;
+            if let Some(tol) = tolerance {
+                let converged = self.active.iter().all(|a| {
+                    let residual = self.stages[a.index].stage.residual(&view);
+                    residual.is_none_or(|r| r <= tol)
+                });
+                if converged {
+                    break;
                 }
             }
         }
+    }
+
+    /// The fast path of a world no active stage of which has velocity work: this
+    /// substep's commit and the next one's prediction, a block of points at a time.
+    fn commit_and_predict(&mut self, plan: &Plan, tally: &mut Tally) {
+        let (h, next, threads) = (plan.ctx.dt, plan.next, plan.ctx.threads);
+        let (points, awake) = (&mut self.points, awake_runs(&self.islands));
+        tally.repaired += tally
+            .clock
+            .integrate(|| each_run(points, awake, |s| commit_predict(s, h, next, threads)));
+    }
+
+    /// Integration's second half over the awake points. Every [`FLUSH_EVERY`] steps the
+    /// last commit also flushes values too small to matter.
+    fn commit(&mut self, plan: &Plan, last: bool, tally: &mut Tally) {
+        let (h, threads) = (plan.ctx.dt, plan.ctx.threads);
+        let flush = last && self.stats.steps.is_multiple_of(FLUSH_EVERY);
+        let (points, awake) = (&mut self.points, awake_runs(&self.islands));
+        tally.repaired += tally
+            .clock
+            .integrate(|| each_run(points, awake, |s| commit(s, h, threads, flush)));
+    }
+
+    /// Every active stage's [`Stage::end_substep`].
+    fn end_substep(&mut self, ctx: &StepContext, tally: &mut Tally) {
+        if self.active.is_empty() {
+            return;
+        }
+        let mut view = VelocitiesMut::from_slices(self.points.slices_mut());
+        for &Active { pos, index } in &self.active {
+            let stage = &mut self.stages[index].stage;
+            tally.clock.stage(&mut self.stats.stages[pos], || {
+                stage.end_substep(&mut view, ctx)
+            });
+        }
+    }
+
+    /// After the last substep: forces cleared, the clock advanced, sleep counted, and the
+    /// stats written.
+    fn finish_step(&mut self, plan: &Plan, started: Option<Instant>, tally: Tally) {
+        let dt = plan.ctx.frame_dt;
         if std::mem::take(&mut self.forced) {
             self.points.clear_forces();
         }
         self.time += dt as f64;
-        if let Some(sleep) = sleep {
+        if let Some(sleep) = self.config.sleep {
             if self.islands.sleeping_points() > 0 {
                 // Bodies a stage found disturbed wake, to be stepped from the next step on.
                 let islands = &mut self.islands;
@@ -854,24 +938,23 @@ impl World {
             self.islands
                 .count_stillness(self.points.slices_mut(), sleep, dt);
         }
-
         if self.profiling {
             let slices = self.points.slices();
-            for &pos in &self.active {
-                let i = self.order[pos as usize] as usize;
-                self.stats.stages[pos as usize].max_error = self.stages[i].stage.max_error(&slices);
+            for a in &self.active {
+                self.stats.stages[a.pos].max_error = self.stages[a.index].stage.max_error(&slices);
             }
         }
-        self.stats.steps += 1;
-        self.stats.dt = dt;
-        self.stats.substeps = substeps;
-        self.stats.iterations = iterations;
-        self.stats.iterations_run = iterations_run;
-        self.stats.integrate = clock.integrate;
-        self.stats.repaired_points = repaired;
-        self.stats.asleep = self.islands.all_asleep();
-        self.stats.sleeping_points = self.islands.sleeping_points();
-        self.stats.total = started.map_or(Duration::ZERO, |t| t.elapsed());
+        let st = &mut self.stats;
+        st.steps += 1;
+        st.dt = dt;
+        st.substeps = plan.substeps;
+        st.iterations = plan.ctx.iterations;
+        st.iterations_run = tally.iterations_run;
+        st.integrate = tally.clock.integrate;
+        st.repaired_points = tally.repaired;
+        st.asleep = self.islands.all_asleep();
+        st.sleeping_points = self.islands.sleeping_points();
+        st.total = started.map_or(Duration::ZERO, |t| t.elapsed());
     }
 
     /// The step of a sleeping world: the clock advances, nothing else.
@@ -894,6 +977,52 @@ impl World {
         st.asleep = true;
         st.sleeping_points = self.points.len();
     }
+}
+
+/// Steps every world of `worlds` by `dt`: many small independent worlds (a level's props,
+/// a crowd's creatures, a parameter sweep) at once. With the `parallel` feature the worlds
+/// are spread over the threads of the current rayon pool (the global one, or the one of an
+/// enclosing [`rayon::ThreadPool::install`]); each world is stepped whole on one thread,
+/// so the results are bit-identical to stepping the worlds one by one, in any order and at
+/// any thread count.
+///
+/// Rejected, with no world stepped: a `dt` that one of the worlds would reject
+/// ([`World::check_time_step`]); the error names the first such world.
+///
+/// ```
+/// use verlet_world::{World, WorldConfig, step_all};
+/// use verlet_core::{Point, math::vec2};
+///
+/// let mut worlds: Vec<World> = (0..100)
+///     .map(|k| {
+///         let mut w = World::new(WorldConfig::default())?;
+///         w.add_point(Point::new(vec2(k as f32, 10.0)))?;
+///         Ok(w)
+///     })
+///     .collect::<Result<_, verlet_world::WorldError>>()?;
+/// for _ in 0..60 {
+///     step_all(&mut worlds, 1.0 / 60.0)?;
+/// }
+/// let y = worlds[7].points().position(0).unwrap().y;
+/// assert!((y - (10.0 - 0.5 * 9.81)).abs() < 1e-3);
+/// # Ok::<(), verlet_world::WorldError>(())
+/// ```
+pub fn step_all(worlds: &mut [World], dt: f32) -> Result<(), WorldError> {
+    for (index, w) in worlds.iter().enumerate() {
+        w.check_time_step(dt)
+            .map_err(|source| WorldError::InBatch {
+                index,
+                source: Box::new(source),
+            })?;
+    }
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        worlds.par_iter_mut().for_each(|w| w.step_checked(dt));
+    }
+    #[cfg(not(feature = "parallel"))]
+    worlds.iter_mut().for_each(|w| w.step_checked(dt));
+    Ok(())
 }
 
 /// Keeps `helpers` threads of the world's pool looking for work until `done`: each takes the
@@ -928,6 +1057,9 @@ fn each_run(
     awake: Option<&[Run]>,
     mut f: impl FnMut(PointSlicesMut<'_>) -> usize,
 ) -> usize {
+    if points.is_empty() {
+        return 0;
+    }
     let Some(runs) = awake else {
         return f(points.slices_mut());
     };
@@ -997,6 +1129,38 @@ fn commit_predict(
     integrate::commit_predict(&mut points, h, next)
 }
 
+/// A stage that runs this step: where its stats are, and where it is.
+#[derive(Clone, Copy)]
+struct Active {
+    /// Its position in the run order, and so in [`StepStats::stages`].
+    pos: usize,
+    /// Its index in the world's list of stages.
+    index: usize,
+}
+
+/// What [`World::plan_step`] settled for the substeps of a step.
+struct Plan {
+    /// The substep's context (its substep and iteration numbers set as it runs).
+    ctx: StepContext,
+    substeps: u32,
+    tolerance: Option<f32>,
+    /// Every substep's prediction, as the fused commit hands it on.
+    next: NextSubstep,
+    /// No active stage has velocity work: each commit and the next prediction go through
+    /// the points together ([`World::commit_and_predict`]).
+    fuse: bool,
+    /// The only active stage, when there is no tolerance to check between iterations
+    /// ([`World::solve_lone`]).
+    lone: Option<Active>,
+}
+
+/// What the substeps of a step add up.
+struct Tally {
+    clock: Clock,
+    repaired: usize,
+    iterations_run: u32,
+}
+
 /// Times closures into the stats when profiling is on; runs them bare when it is off.
 struct Clock {
     on: bool,
@@ -1004,6 +1168,13 @@ struct Clock {
 }
 
 impl Clock {
+    fn new(on: bool) -> Self {
+        Clock {
+            on,
+            integrate: Duration::ZERO,
+        }
+    }
+
     #[inline]
     fn integrate<R>(&mut self, f: impl FnOnce() -> R) -> R {
         if self.on {
