@@ -138,6 +138,10 @@ pub(crate) struct TreeLayout {
     /// branches.
     pub chain: Vec<u32>,
     pub chain_start: Vec<u32>,
+    /// Per tree: whether it is a chain whose points and links are runs of consecutive
+    /// indices in the same order, as a scene builder's rope is (the solver then reads them
+    /// as slices).
+    pub run: Vec<bool>,
     /// The chains in groups of up to [`CHAIN_LANES`], longest first, for solving side by
     /// side: each entry a tree index, `u32::MAX` for an empty lane.
     pub chain_groups: Vec<[u32; CHAIN_LANES]>,
@@ -303,6 +307,14 @@ pub(crate) fn layout(a: &[u32], b: &[u32]) -> TreeLayout {
                 out.chain.push(tree_points[at as usize]);
             }
         }
+        let chain = &out.chain[*out.chain_start.last().unwrap_or(&0) as usize..];
+        let tl = &out.links[tree_start..];
+        let run = path
+            && chain.windows(2).all(|p| p[1] == p[0] + 1)
+            && tl
+                .windows(2)
+                .all(|l| l[1].constraint == l[0].constraint + 1);
+        out.run.push(run);
         out.chain_start.push(out.chain.len() as u32);
         out.points.extend(tree_points);
         out.path.push(path);

@@ -917,6 +917,13 @@ fn holds_within(rest: F4, at_x: F4, at_y: F4) -> F4 {
         + F4::splat(8.0 * f32::EPSILON) * scale
 }
 
+/// [`holds_within`] of one lane, in plain `f32`: the same operations, so the same bits.
+#[inline(always)]
+fn holds_within_scalar(rest: f32, at_x: f32, at_y: f32) -> f32 {
+    let scale = at_x.abs().max(at_y.abs()).max(rest);
+    DIRECT_TOLERANCE * rest.max(MIN_LENGTH) + 8.0 * f32::EPSILON * scale
+}
+
 /// [`holds_within`] for one link.
 fn holds_within_one(rest: f32, at: Vec2) -> f32 {
     holds_within(F4::splat(rest), F4::splat(at.x), F4::splat(at.y)).0[0]
@@ -1220,6 +1227,141 @@ impl DistanceConstraints {
         }
     }
 
+    /// The measuring pass of [`lone_chain_newton`](Self::lone_chain_newton) over a chain
+    /// whose points and links are named by lists: every link's unit direction, diagonal
+    /// and right-hand side into `sc`, and whether the chain holds (never, unless it
+    /// `converge`s). The links do not wait on one another here, so they are measured four
+    /// at a time in the lanes of an `F4`: one square root and one division for four links.
+    fn measure_listed<const MODE: u8>(
+        &self,
+        links: &[TreeLink],
+        chain: &[u32],
+        converge: bool,
+        points: &mut PointsMut<'_>,
+        sc: &mut TreeScratch,
+        inv_dt2: f32,
+    ) -> bool {
+        let n = links.len();
+        let p = points.parts();
+        let (sx, sy, w) = (p.start_x, p.start_y, p.inv_mass);
+        let (dx, dy) = (p.disp_x, p.disp_y);
+        let (unit, lens) = (&mut sc.unit[..n], &mut sc.len[..n]);
+        let (pivots, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
+        let mut holds = M4::from_bools([converge; 4]);
+        for q0 in (0..n).step_by(CHAIN_LANES) {
+            let m = (n - q0).min(CHAIN_LANES);
+            // The lanes past the chain's end measure its last link again, and are masked
+            // out. Each lane is built from registers: four stores read back as one
+            // vector would stall on the store-to-load forwarding.
+            let last = n - 1;
+            let q = [
+                q0,
+                (q0 + 1).min(last),
+                (q0 + 2).min(last),
+                (q0 + 3).min(last),
+            ];
+            let point = |q: usize| chain[q] as usize;
+            let link = |q: usize| links[q].constraint as usize;
+            let i = [point(q[0]), point(q[1]), point(q[2]), point(q[3])];
+            let j = [
+                point(q[0] + 1),
+                point(q[1] + 1),
+                point(q[2] + 1),
+                point(q[3] + 1),
+            ];
+            let k = [link(q[0]), link(q[1]), link(q[2]), link(q[3])];
+            let lanes = |f: &dyn Fn(usize) -> f32| F4([f(0), f(1), f(2), f(3)]);
+            let ex = lanes(&|l| (sx[j[l]] - sx[i[l]]) + (dx[j[l]] - dx[i[l]]));
+            let ey = lanes(&|l| (sy[j[l]] - sy[i[l]]) + (dy[j[l]] - dy[i[l]]));
+            let wsum = lanes(&|l| w[i[l]] + w[j[l]]);
+            let (at_x, at_y) = (
+                lanes(&|l| sx[i[l]] + dx[i[l]]),
+                lanes(&|l| sy[i[l]] + dy[i[l]]),
+            );
+            let (rest, lambda) = (lanes(&|l| self.rest[k[l]]), lanes(&|l| self.lambda[k[l]]));
+            let alpha = if MODE == PBD {
+                F4::splat(0.0)
+            } else {
+                lanes(&|l| self.compliance[k[l]] * inv_dt2)
+            };
+            let zero = F4::splat(0.0);
+            let len = (ex * ex + ey * ey).sqrt();
+            let live = M4::from_bools([0 < m, 1 < m, 2 < m, 3 < m])
+                & wsum.gt(zero)
+                & len.gt(F4::splat(MIN_LENGTH));
+            let c = len - rest;
+            let within = holds_within(rest, at_x, at_y);
+            holds = holds & (!live | (c + alpha * lambda).abs().le(within));
+            // A dead row solves to zero.
+            let (ex, ey) = (F4::select(live, ex, zero), F4::select(live, ey, zero));
+            let len = F4::select(live, len, F4::splat(1.0));
+            let diag = F4::select(live, wsum + alpha, F4::splat(1.0));
+            let r = F4::select(live, -c - alpha * lambda, zero);
+            for l in 0..m {
+                let q = q0 + l;
+                (unit[q], lens[q]) = ([ex.0[l], ey.0[l]], len.0[l]);
+                (pivots[q], rhs[q]) = (diag.0[l], r.0[l]);
+            }
+        }
+        !(!holds).any()
+    }
+
+    /// [`measure_listed`](Self::measure_listed) for a chain of the `n + 1` points from
+    /// `p0` on and the `n` links from `k0` on, read as slices: the same arithmetic, lane
+    /// for lane, without gathering.
+    #[allow(clippy::too_many_arguments)]
+    fn measure_run<const MODE: u8>(
+        &self,
+        p0: usize,
+        k0: usize,
+        n: usize,
+        converge: bool,
+        points: &mut PointsMut<'_>,
+        sc: &mut TreeScratch,
+        inv_dt2: f32,
+    ) -> bool {
+        let p = points.parts();
+        let span = p0..p0 + n + 1;
+        let (sx, sy, w) = (
+            &p.start_x[span.clone()],
+            &p.start_y[span.clone()],
+            &p.inv_mass[span.clone()],
+        );
+        let (dx, dy) = (&p.disp_x[span.clone()], &p.disp_y[span]);
+        let links = k0..k0 + n;
+        let (rest, lambda) = (&self.rest[links.clone()], &self.lambda[links.clone()]);
+        let compliance = &self.compliance[links];
+        let (unit, lens) = (&mut sc.unit[..n], &mut sc.len[..n]);
+        let (pivots, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
+        // A plain loop over the slices: the links do not wait on one another, so their
+        // square roots overlap.
+        let mut holds = converge;
+        for q in 0..n {
+            let ex = (sx[q + 1] - sx[q]) + (dx[q + 1] - dx[q]);
+            let ey = (sy[q + 1] - sy[q]) + (dy[q + 1] - dy[q]);
+            let len = (ex * ex + ey * ey).sqrt();
+            let wsum = w[q] + w[q + 1];
+            let alpha = if MODE == PBD {
+                0.0
+            } else {
+                compliance[q] * inv_dt2
+            };
+            let live = (wsum > 0.0) & (len > MIN_LENGTH);
+            let c = len - rest[q];
+            let within = holds_within_scalar(rest[q], sx[q] + dx[q], sy[q] + dy[q]);
+            holds &= !live | ((c + alpha * lambda[q]).abs() <= within);
+            // A dead row solves to zero.
+            (unit[q], lens[q]) = if live {
+                ([ex, ey], len)
+            } else {
+                ([0.0; 2], 1.0)
+            };
+            pivots[q] = if live { wsum + alpha } else { 1.0 };
+            rhs[q] = if live { -c - alpha * lambda[q] } else { 0.0 };
+        }
+        holds
+    }
+
     /// [`chain_newton`](Self::chain_newton) for a chain with no other in its group, in
     /// place and one lane wide: the same arithmetic in the same order, so the same bits,
     /// without copying the chain into rows and back or carrying three empty lanes, which on
@@ -1237,57 +1379,57 @@ impl DistanceConstraints {
         let links = trees.tree_links(t);
         let chain = trees.chain(t);
         let n = links.len();
-        let p = points.parts();
-        let (sx, sy, w) = (p.start_x, p.start_y, p.inv_mass);
-        let (dx, dy) = (p.disp_x, p.disp_y);
-        let (unit, off) = (&mut sc.unit[..n], &mut sc.upper[..n]);
-        let (inv_pivot, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
         for _ in 0..steps {
-            let (mut holds, mut regular) = (converge, true);
+            // Measure every link: its direction, diagonal and right-hand side, and whether
+            // the chain holds. The links do not wait on one another here, so they are
+            // measured four at a time, in the lanes of an `F4` (one square root and one
+            // division for four links); the elimination below, which must take them in
+            // turn, is only paid for a chain that does not hold yet.
+            let holds = if trees.run[t] {
+                self.measure_run::<MODE>(
+                    chain[0] as usize,
+                    links[0].constraint as usize,
+                    n,
+                    converge,
+                    points,
+                    sc,
+                    inv_dt2,
+                )
+            } else {
+                self.measure_listed::<MODE>(links, chain, converge, points, sc, inv_dt2)
+            };
+            if holds {
+                return;
+            }
+            let p = points.parts();
+            let (w, dx, dy) = (p.inv_mass, p.disp_x, p.disp_y);
+            let (unit, off, lens) = (&mut sc.unit[..n], &mut sc.upper[..n], &sc.len[..n]);
+            let (pivots, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
+            // Eliminate: each diagonal becomes its inverse pivot, each right-hand side
+            // takes the previous link's share.
+            let mut regular = true;
             let (mut prev_n, mut prev_inv, mut prev_r) = ([0.0f32; 2], 0.0f32, 0.0f32);
             for q in 0..n {
-                let k = links[q].constraint as usize;
-                let (i, j) = (chain[q] as usize, chain[q + 1] as usize);
-                let ex = (sx[j] - sx[i]) + (dx[j] - dx[i]);
-                let ey = (sy[j] - sy[i]) + (dy[j] - dy[i]);
-                let len = (ex * ex + ey * ey).sqrt();
-                let (wi, wj) = (w[i], w[j]);
-                let (nq, diag, r) = if wi + wj > 0.0 && len > MIN_LENGTH {
-                    let (rest, lambda) = (self.rest[k], self.lambda[k]);
-                    let alpha = if MODE == PBD {
-                        0.0
-                    } else {
-                        self.compliance[k] * inv_dt2
-                    };
-                    let c = len - rest;
-                    if converge {
-                        let at = Vec2::new(sx[i] + dx[i], sy[i] + dy[i]);
-                        holds &= (c + alpha * lambda).abs() <= holds_within_one(rest, at);
-                    }
-                    let inv_len = 1.0 / len;
-                    (
-                        [ex * inv_len, ey * inv_len],
-                        wi + wj + alpha,
-                        -c - alpha * lambda,
-                    )
-                } else {
-                    ([0.0; 2], 1.0, 0.0) // solves to zero
-                };
-                let o = -wi * dot(prev_n, nq);
-                let pivot = diag - o * o * prev_inv;
-                let r = r - o * prev_inv * prev_r;
+                // The direction: the offset over its length, a division off the chain of
+                // pivots (and 0 / 1 for a dead row).
+                let inv_len = 1.0 / lens[q];
+                let nq = [unit[q][0] * inv_len, unit[q][1] * inv_len];
+                unit[q] = nq;
+                let o = -w[chain[q] as usize] * dot(prev_n, nq);
+                let pivot = pivots[q] - o * o * prev_inv;
+                let r = rhs[q] - o * prev_inv * prev_r;
                 regular &= pivot.abs() > f32::MIN_POSITIVE; // false for NaN too
                 let inv = 1.0 / pivot;
-                (unit[q], off[q], inv_pivot[q], rhs[q]) = (nq, o, inv, r);
+                (off[q], pivots[q], rhs[q]) = (o, inv, r);
                 (prev_n, prev_inv, prev_r) = (nq, inv, r);
             }
-            if holds || !regular {
+            if !regular {
                 return;
             }
             let (mut next, mut finite) = (0.0f32, true);
             for q in (0..n).rev() {
                 let coupling = if q + 1 < n { off[q + 1] * next } else { 0.0 };
-                next = (rhs[q] - coupling) * inv_pivot[q];
+                next = (rhs[q] - coupling) * pivots[q];
                 rhs[q] = next;
                 finite &= next.is_finite();
             }

@@ -37,7 +37,8 @@ impl Neg for F4 {
     type Output = F4;
     #[inline(always)]
     fn neg(self) -> F4 {
-        F4(self.0.map(|x| -x))
+        let a = self.0;
+        F4([-a[0], -a[1], -a[2], -a[3]])
     }
 }
 
@@ -51,13 +52,15 @@ impl F4 {
     /// The square root of each lane.
     #[inline(always)]
     pub fn sqrt(self) -> F4 {
-        F4(self.0.map(f32::sqrt))
+        let a = self.0;
+        F4([a[0].sqrt(), a[1].sqrt(), a[2].sqrt(), a[3].sqrt()])
     }
 
     /// The absolute value of each lane.
     #[inline(always)]
     pub fn abs(self) -> F4 {
-        F4(self.0.map(f32::abs))
+        let a = self.0;
+        F4([a[0].abs(), a[1].abs(), a[2].abs(), a[3].abs()])
     }
 
     /// The larger of each pair of lanes (`f32::max`).
@@ -76,14 +79,24 @@ impl F4 {
     #[inline(always)]
     pub fn gt(self, other: F4) -> M4 {
         let (a, b) = (self.0, other.0);
-        M4([0, 1, 2, 3].map(|l| mask(a[l] > b[l])))
+        M4([
+            mask(a[0] > b[0]),
+            mask(a[1] > b[1]),
+            mask(a[2] > b[2]),
+            mask(a[3] > b[3]),
+        ])
     }
 
     /// Lanes where `self <= other` (false where either is NaN).
     #[inline(always)]
     pub fn le(self, other: F4) -> M4 {
         let (a, b) = (self.0, other.0);
-        M4([0, 1, 2, 3].map(|l| mask(a[l] <= b[l])))
+        M4([
+            mask(a[0] <= b[0]),
+            mask(a[1] <= b[1]),
+            mask(a[2] <= b[2]),
+            mask(a[3] <= b[3]),
+        ])
     }
 
     /// `yes` in the lanes of `m`, `no` in the others.
@@ -106,7 +119,7 @@ impl M4 {
     /// The mask of four flags.
     #[inline(always)]
     pub fn from_bools(b: [bool; 4]) -> M4 {
-        M4(b.map(mask))
+        M4([mask(b[0]), mask(b[1]), mask(b[2]), mask(b[3])])
     }
 
     /// Whether any lane is set.
@@ -120,7 +133,8 @@ impl BitAnd for M4 {
     type Output = M4;
     #[inline(always)]
     fn bitand(self, other: M4) -> M4 {
-        M4([0, 1, 2, 3].map(|l| self.0[l] & other.0[l]))
+        let (a, b) = (self.0, other.0);
+        M4([a[0] & b[0], a[1] & b[1], a[2] & b[2], a[3] & b[3]])
     }
 }
 
@@ -128,7 +142,8 @@ impl BitOr for M4 {
     type Output = M4;
     #[inline(always)]
     fn bitor(self, other: M4) -> M4 {
-        M4([0, 1, 2, 3].map(|l| self.0[l] | other.0[l]))
+        let (a, b) = (self.0, other.0);
+        M4([a[0] | b[0], a[1] | b[1], a[2] | b[2], a[3] | b[3]])
     }
 }
 
@@ -136,7 +151,8 @@ impl Not for M4 {
     type Output = M4;
     #[inline(always)]
     fn not(self) -> M4 {
-        M4(self.0.map(|x| !x))
+        let a = self.0;
+        M4([!a[0], !a[1], !a[2], !a[3]])
     }
 }
 
