@@ -5,8 +5,9 @@
 //! `cargo bench --bench overhead` prints a table of nanoseconds per 60 Hz frame, the cost of
 //! a substep (from 8 substeps against one) and of one stage call (a world with the stage
 //! against the same points without it). Each figure is the median over 41 rounds of the
-//! first 1,000 frames of its scene, built afresh (untimed) at the start of every round, the
-//! scenes taking turns within a round: a slow spell of the machine then falls on all of
+//! first 1,000 frames of its scene, built afresh (untimed) at the start of every round, each
+//! round at another depth of the stack (`report::at_stack_depth`), the scenes taking turns
+//! within a round: a slow spell of the machine then falls on all of
 //! them alike, and no scene drifts into a state the others are not in (the seed's damped
 //! pendulum slows into subnormal numbers within a few thousand frames).
 
@@ -88,14 +89,17 @@ type Scene = Box<dyn Fn() -> Box<dyn FnMut()>>;
 /// frames of a fresh copy, the scenes taking turns within each round.
 fn interleaved(rounds: usize, frames: usize, scenes: &[Scene]) -> Vec<f64> {
     let mut times = vec![Vec::with_capacity(rounds); scenes.len()];
-    for _ in 0..rounds {
+    for round in 0..rounds {
         for (scene, t) in scenes.iter().zip(&mut times) {
             let mut step = scene();
-            let start = Instant::now();
-            for _ in 0..frames {
-                step();
-            }
-            t.push(start.elapsed().as_secs_f64() * 1e9 / frames as f64);
+            let ns = report::at_stack_depth(round, &mut || {
+                let start = Instant::now();
+                for _ in 0..frames {
+                    step();
+                }
+                start.elapsed().as_secs_f64() * 1e9 / frames as f64
+            });
+            t.push(ns);
         }
     }
     times

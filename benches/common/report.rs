@@ -8,19 +8,42 @@ use std::time::{Duration, Instant};
 
 use criterion::Criterion;
 
-/// The median over `reps` batches of `inner` calls of the time of one call of `f`.
+/// The median over `reps` batches of `inner` calls of the time of one call of `f`, each
+/// batch run at another depth of the stack ([`at_stack_depth`]).
 pub fn median(reps: usize, inner: usize, mut f: impl FnMut()) -> Duration {
     let mut t: Vec<Duration> = (0..reps)
-        .map(|_| {
-            let s = Instant::now();
-            for _ in 0..inner {
-                f();
-            }
-            s.elapsed() / inner as u32
+        .map(|rep| {
+            at_stack_depth(rep, &mut || {
+                let s = Instant::now();
+                for _ in 0..inner {
+                    f();
+                }
+                s.elapsed() / inner as u32
+            })
         })
         .collect();
     t.sort();
     t[reps / 2]
+}
+
+/// Runs `f` with the stack `k % 16` frames of about 300 bytes deeper than it is here.
+///
+/// Where the stack sits changes a small scene's step time by up to 1.7x on the machine of
+/// docs/PERFORMANCE.md: run again with only the environment a few bytes longer, the same
+/// binary steps the pendulum of `cargo bench --bench overhead` in 370 or 630 ns, most
+/// likely as stores to the stack and loads of the points' arrays at the same address
+/// modulo 4 KiB falsely wait on one another. The benches time their batches at 16 depths
+/// (about 4.8 KiB in all) and take the median, so a figure does not depend on which depth
+/// the process started at.
+pub fn at_stack_depth<R>(k: usize, f: &mut dyn FnMut() -> R) -> R {
+    #[inline(never)]
+    fn deeper<R>(k: usize, f: &mut dyn FnMut() -> R) -> R {
+        let pad = std::hint::black_box([0u8; 300]);
+        let r = if k == 0 { f() } else { deeper(k - 1, f) };
+        std::hint::black_box(pad);
+        r
+    }
+    deeper(k % 16, f)
 }
 
 /// Runs the criterion benches, then (unless criterion was only listing or testing them)

@@ -128,6 +128,8 @@ pub struct AreaConstraints {
     chords: Vec<(Vec2, Vec2)>,
     /// Scratch for one polygon's points relative to its first, reused every call.
     rel: Vec<Vec2>,
+    /// Scratch: the inverse mass of each point of the polygon being solved.
+    weights: Vec<f32>,
     /// While some points sleep: the polygons whose points do not, in order
     /// ([`Stage::set_sleeping`]). `None` while every point is awake.
     awake: Option<Vec<u32>>,
@@ -411,26 +413,38 @@ impl Stage for AreaConstraints {
             // neighbour, whose quarter turn is twice the gradient: at the current positions,
             // and for SHAKE at the start of the substep.
             let o = poly[0] as usize;
+            // Scratch sized once: after the first substep these allocate nothing.
             self.rel.resize(m, Vec2::zeros());
+            self.weights.resize(m, 0.0);
             self.chords.resize(m, (Vec2::zeros(), Vec2::zeros()));
             let (rel, chords) = (&mut self.rel[..m], &mut self.chords[..m]);
-            for (r, &i) in rel.iter_mut().zip(poly) {
-                *r = points.offset(o, i as usize);
+            let weights = &mut self.weights[..m];
+            for ((r, w), &i) in rel.iter_mut().zip(weights.iter_mut()).zip(poly) {
+                (*r, *w) = (points.offset(o, i as usize), points.inv_mass(i as usize));
             }
-            let mut twice = 0.0f32;
+            // One pass for the area, the chords and the denominators: sum w |grad|^2 for
+            // PBD and XPBD; sum w grad . grad0 for SHAKE, which falls back to the current
+            // gradient when the two disagree (a violent substep).
+            let (mut twice, mut square, mut mixed) = (0.0f32, 0.0f32, 0.0f32);
+            let mut prev = rel[m - 1];
             for q in 0..m {
-                let (prev, next) = (
-                    if q == 0 { m - 1 } else { q - 1 },
-                    if q + 1 == m { 0 } else { q + 1 },
-                );
-                twice += rel[q].x * rel[next].y - rel[q].y * rel[next].x;
-                let now = rel[next] - rel[prev];
+                let (cur, next) = (rel[q], rel[if q + 1 == m { 0 } else { q + 1 }]);
+                twice += cur.x * next.y - cur.y * next.x;
+                let now = next - prev;
                 let start = if shake {
-                    points.start_offset(poly[prev] as usize, poly[next] as usize)
+                    let (before, after) = (
+                        if q == 0 { m - 1 } else { q - 1 },
+                        if q + 1 == m { 0 } else { q + 1 },
+                    );
+                    points.start_offset(poly[before] as usize, poly[after] as usize)
                 } else {
                     now
                 };
                 chords[q] = (now, start);
+                let w = weights[q];
+                square += w * 0.25 * now.norm_squared();
+                mixed += w * 0.25 * now.dot(&start);
+                prev = cur;
             }
             // Pressure acts on the enclosed area whatever the winding: a polygon turned
             // inside out (negative area) is held at the target size, mirrored, instead of
@@ -438,14 +452,6 @@ impl Stage for AreaConstraints {
             let area = 0.5 * twice;
             let sign = if area < 0.0 { -1.0 } else { 1.0 };
             let c = sign * area - self.target[k];
-            // sum w |grad|^2 for PBD and XPBD; sum w grad . grad0 for SHAKE, which falls
-            // back to the current gradient when the two disagree (a violent substep).
-            let (mut square, mut mixed) = (0.0f32, 0.0f32);
-            for (q, (now, start)) in self.chords[..m].iter().enumerate() {
-                let w = points.inv_mass(poly[q] as usize);
-                square += w * 0.25 * now.norm_squared();
-                mixed += w * 0.25 * now.dot(start);
-            }
             let along_start = shake && mixed >= SHAKE_MIN_COS * square;
             let denom = if along_start { mixed } else { square };
             let (alpha, scale) = match self.projection {
@@ -462,11 +468,11 @@ impl Stage for AreaConstraints {
                 continue;
             }
             self.lambda[k] += dl;
+            let weights = &self.weights[..m];
             for (q, &(now, start)) in self.chords[..m].iter().enumerate() {
-                let cur = poly[q] as usize;
                 let g = if along_start { start } else { now };
-                let s = points.inv_mass(cur) * dl * 0.5 * sign;
-                points.translate(cur, Vec2::new(g.y * s, -g.x * s));
+                let s = weights[q] * dl * 0.5 * sign;
+                points.translate(poly[q] as usize, Vec2::new(g.y * s, -g.x * s));
             }
         }
     }
