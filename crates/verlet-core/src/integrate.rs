@@ -677,6 +677,78 @@ mod tests {
             assert_eq!(blocks.position(45).unwrap().x == 0.0, flush);
         }
     }
+
+    /// The first `n` points of `varied()`, in a storage of their own.
+    fn first(n: usize) -> Points {
+        let all = varied();
+        let s = all.slices();
+        let mut p = Points::new();
+        for i in 0..n {
+            p.add(Point::new(vec2(s.x[i], s.y[i])).with_mass(1.0))
+                .unwrap();
+        }
+        let d = p.slices_mut();
+        for i in 0..n {
+            (d.vx[i], d.vy[i], d.rx[i], d.ry[i]) = (s.vx[i], s.vy[i], s.rx[i], s.ry[i]);
+            (d.inv_mass[i], d.fx[i], d.fy[i]) = (s.inv_mass[i], 0.3 * i as f32, -0.2);
+        }
+        p
+    }
+
+    #[test]
+    fn a_few_points_integrate_one_at_a_time_with_the_bits_of_the_block_loops() {
+        // Below FEW_POINTS a storage goes point by point; the same points at the front of
+        // a larger one go through the blocks.
+        let n = FEW_POINTS - 1;
+        for (flush, forces, bad) in [
+            (false, false, None),
+            (true, true, None),
+            (false, true, Some(3)),
+        ] {
+            let (mut few, mut many) = (first(n), first(3 * FEW_POINTS));
+            if let Some(b) = bad {
+                few.slices_mut().vx[b] = f32::NAN;
+                many.slices_mut().vx[b] = f32::NAN;
+            }
+            let next = NextSubstep {
+                h: 0.004,
+                gravity: vec2(0.5, -9.81),
+                damping: Damping::SEED,
+                forces,
+            };
+            let (r_few, r_many) = if flush {
+                (commit_flush(&mut few, 0.01), commit_flush(&mut many, 0.01))
+            } else {
+                (
+                    commit_predict(&mut few, 0.01, next),
+                    commit_predict(&mut many, 0.01, next),
+                )
+            };
+            assert_eq!(
+                (r_few, r_many),
+                (bad.map_or(0, |_| 1), bad.map_or(0, |_| 1))
+            );
+            predict(&mut few, 0.004, 0.01, next.gravity, next.damping);
+            predict(&mut many, 0.004, 0.01, next.gravity, next.damping);
+            let (a, b) = (bits(&few), bits(&first_of(&many, n)));
+            assert_eq!(a, b, "flush {flush}, forces {forces}, bad {bad:?}");
+        }
+    }
+
+    /// The first `n` points of `p`, as `bits` reads them.
+    fn first_of(p: &Points, n: usize) -> Points {
+        let s = p.slices();
+        let mut q = Points::new();
+        for _ in 0..n {
+            q.add(Point::new(vec2(0.0, 0.0))).unwrap();
+        }
+        let d = q.slices_mut();
+        for i in 0..n {
+            (d.x[i], d.y[i], d.vx[i], d.vy[i], d.rx[i], d.ry[i]) =
+                (s.x[i], s.y[i], s.vx[i], s.vy[i], s.rx[i], s.ry[i]);
+        }
+        q
+    }
 }
 
 #[cfg(test)]

@@ -859,7 +859,12 @@ impl World {
     /// iterations run out or, with a `tolerance`, every stage's residual is within it.
     fn solve_iterations(&mut self, ctx: &StepContext, tolerance: Option<f32>, tally: &mut Tally) {
         if self.active.is_empty() {
-            tally.iterations_run += ctx.iterations;
+            // As if they ran: with a tolerance, no stage is out of it after the first.
+            tally.iterations_run += if tolerance.is_some() {
+                1
+            } else {
+                ctx.iterations
+            };
             return;
         }
         let mut view = PointsMut::from_slices(self.points.slices_mut());
@@ -982,7 +987,7 @@ impl World {
 /// Steps every world of `worlds` by `dt`: many small independent worlds (a level's props,
 /// a crowd's creatures, a parameter sweep) at once. With the `parallel` feature the worlds
 /// are spread over the threads of the current rayon pool (the global one, or the one of an
-/// enclosing [`rayon::ThreadPool::install`]); each world is stepped whole on one thread,
+/// enclosing rayon `ThreadPool::install`); each world is stepped whole on one thread,
 /// so the results are bit-identical to stepping the worlds one by one, in any order and at
 /// any thread count.
 ///
