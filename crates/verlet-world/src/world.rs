@@ -816,6 +816,9 @@ impl World {
 
     /// Integration's first half over the awake points.
     fn predict(&mut self, plan: &Plan, tally: &mut Tally) {
+        if self.points.is_empty() {
+            return;
+        }
         let (h, h_prev, threads) = (plan.ctx.dt, self.last_h, plan.ctx.threads);
         let NextSubstep {
             gravity, damping, ..
@@ -892,6 +895,9 @@ impl World {
     /// The fast path of a world no active stage of which has velocity work: this
     /// substep's commit and the next one's prediction, a block of points at a time.
     fn commit_and_predict(&mut self, plan: &Plan, tally: &mut Tally) {
+        if self.points.is_empty() {
+            return;
+        }
         let (h, next, threads) = (plan.ctx.dt, plan.next, plan.ctx.threads);
         let (points, awake) = (&mut self.points, awake_runs(&self.islands));
         tally.repaired += tally
@@ -902,6 +908,9 @@ impl World {
     /// Integration's second half over the awake points. Every [`FLUSH_EVERY`] steps the
     /// last commit also flushes values too small to matter.
     fn commit(&mut self, plan: &Plan, last: bool, tally: &mut Tally) {
+        if self.points.is_empty() {
+            return;
+        }
         let (h, threads) = (plan.ctx.dt, plan.ctx.threads);
         let flush = last && self.stats.steps.is_multiple_of(FLUSH_EVERY);
         let (points, awake) = (&mut self.points, awake_runs(&self.islands));
@@ -1062,9 +1071,6 @@ fn each_run(
     awake: Option<&[Run]>,
     mut f: impl FnMut(PointSlicesMut<'_>) -> usize,
 ) -> usize {
-    if points.is_empty() {
-        return 0;
-    }
     let Some(runs) = awake else {
         return f(points.slices_mut());
     };
