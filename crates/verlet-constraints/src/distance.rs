@@ -1003,7 +1003,14 @@ impl TreeScratch {
         self.unit.resize(links, [0.0; 2]);
         self.along.resize(links, [0.0; 2]);
         self.block.resize(trees.blocks(), 0.0);
-        self.chains.resize(links + 1, ChainRow::default());
+        // Rows for the chains solved side by side; a chain alone in its group is solved in
+        // place and needs none (the longest chain of a group is its first).
+        let rows = (trees.chain_groups.iter())
+            .filter(|g| g[1] != u32::MAX)
+            .map(|g| trees.tree_links(g[0] as usize).len() + 1)
+            .max()
+            .unwrap_or(0);
+        self.chains.resize(rows, ChainRow::default());
     }
 }
 
