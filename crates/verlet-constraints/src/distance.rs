@@ -1235,10 +1235,11 @@ impl DistanceConstraints {
     }
 
     /// The measuring pass of [`lone_chain_newton`](Self::lone_chain_newton) over a chain
-    /// whose points and links are named by lists: every link's unit direction, diagonal
-    /// and right-hand side into `sc`, and whether the chain holds (never, unless it
-    /// `converge`s). The links do not wait on one another here, so they are measured four
-    /// at a time in the lanes of an `F4`: one square root and one division for four links.
+    /// whose points and links are named by lists: every link's offset (in `sc.unit`, made
+    /// a unit vector by the elimination), length, diagonal and right-hand side into `sc`,
+    /// and whether the chain holds (never, unless it `converge`s). The links do not wait
+    /// on one another here, so they are measured four at a time in the lanes of an `F4`:
+    /// one square root for four links.
     fn measure_listed<const MODE: u8>(
         &self,
         links: &[TreeLink],
@@ -1387,10 +1388,9 @@ impl DistanceConstraints {
         let chain = trees.chain(t);
         let n = links.len();
         for _ in 0..steps {
-            // Measure every link: its direction, diagonal and right-hand side, and whether
-            // the chain holds. The links do not wait on one another here, so they are
-            // measured four at a time, in the lanes of an `F4` (one square root and one
-            // division for four links); the elimination below, which must take them in
+            // Measure every link: its offset, length, diagonal and right-hand side, and
+            // whether the chain holds. The links do not wait on one another there, so
+            // their square roots overlap; the elimination below, which must take them in
             // turn, is only paid for a chain that does not hold yet.
             let holds = if trees.run[t] {
                 self.measure_run::<MODE>(
