@@ -924,9 +924,36 @@ fn holds_within_scalar(rest: f32, at_x: f32, at_y: f32) -> f32 {
     DIRECT_TOLERANCE * rest.max(MIN_LENGTH) + 8.0 * f32::EPSILON * scale
 }
 
-/// [`holds_within`] for one link.
-fn holds_within_one(rest: f32, at: Vec2) -> f32 {
-    holds_within(F4::splat(rest), F4::splat(at.x), F4::splat(at.y)).0[0]
+/// What a lone chain is measured from ([`DistanceConstraints::measure_chain`]): the point
+/// arrays and the link arrays, whole or cut to the chain.
+#[derive(Clone, Copy)]
+struct ChainArrays<'a> {
+    sx: &'a [f32],
+    sy: &'a [f32],
+    dx: &'a [f32],
+    dy: &'a [f32],
+    w: &'a [f32],
+    rest: &'a [f32],
+    lambda: &'a [f32],
+    compliance: &'a [f32],
+}
+
+impl<'a> ChainArrays<'a> {
+    /// The points `points` and the links `links`, indexed from 0.
+    fn cut(self, points: std::ops::Range<usize>, links: std::ops::Range<usize>) -> Self {
+        let p = |v: &'a [f32]| &v[points.clone()];
+        let l = |v: &'a [f32]| &v[links.clone()];
+        ChainArrays {
+            sx: p(self.sx),
+            sy: p(self.sy),
+            dx: p(self.dx),
+            dy: p(self.dy),
+            w: p(self.w),
+            rest: l(self.rest),
+            lambda: l(self.lambda),
+            compliance: l(self.compliance),
+        }
+    }
 }
 
 /// The direct solver's state: the trees' elimination order and the scratch they are
@@ -1234,130 +1261,49 @@ impl DistanceConstraints {
         }
     }
 
-    /// The measuring pass of [`lone_chain_newton`](Self::lone_chain_newton) over a chain
-    /// whose points and links are named by lists: every link's offset (in `sc.unit`, made
-    /// a unit vector by the elimination), length, diagonal and right-hand side into `sc`,
-    /// and whether the chain holds (never, unless it `converge`s). The links do not wait
-    /// on one another here, so they are measured four at a time in the lanes of an `F4`:
-    /// one square root for four links.
-    fn measure_listed<const MODE: u8>(
-        &self,
-        links: &[TreeLink],
-        chain: &[u32],
-        converge: bool,
-        points: &mut PointsMut<'_>,
-        sc: &mut TreeScratch,
-        inv_dt2: f32,
-    ) -> bool {
-        let n = links.len();
-        let p = points.parts();
-        let (sx, sy, w) = (p.start_x, p.start_y, p.inv_mass);
-        let (dx, dy) = (p.disp_x, p.disp_y);
-        let (unit, lens) = (&mut sc.unit[..n], &mut sc.len[..n]);
-        let (pivots, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
-        let mut holds = M4::from_bools([converge; 4]);
-        for q0 in (0..n).step_by(CHAIN_LANES) {
-            let m = (n - q0).min(CHAIN_LANES);
-            // The lanes past the chain's end measure its last link again, and are masked
-            // out. Each lane is built from registers: four stores read back as one
-            // vector would stall on the store-to-load forwarding.
-            let last = n - 1;
-            let q = [
-                q0,
-                (q0 + 1).min(last),
-                (q0 + 2).min(last),
-                (q0 + 3).min(last),
-            ];
-            let point = |q: usize| chain[q] as usize;
-            let link = |q: usize| links[q].constraint as usize;
-            let i = [point(q[0]), point(q[1]), point(q[2]), point(q[3])];
-            let j = [
-                point(q[0] + 1),
-                point(q[1] + 1),
-                point(q[2] + 1),
-                point(q[3] + 1),
-            ];
-            let k = [link(q[0]), link(q[1]), link(q[2]), link(q[3])];
-            let lanes = |f: &dyn Fn(usize) -> f32| F4([f(0), f(1), f(2), f(3)]);
-            let ex = lanes(&|l| (sx[j[l]] - sx[i[l]]) + (dx[j[l]] - dx[i[l]]));
-            let ey = lanes(&|l| (sy[j[l]] - sy[i[l]]) + (dy[j[l]] - dy[i[l]]));
-            let wsum = lanes(&|l| w[i[l]] + w[j[l]]);
-            let (at_x, at_y) = (
-                lanes(&|l| sx[i[l]] + dx[i[l]]),
-                lanes(&|l| sy[i[l]] + dy[i[l]]),
-            );
-            let (rest, lambda) = (lanes(&|l| self.rest[k[l]]), lanes(&|l| self.lambda[k[l]]));
-            let alpha = if MODE == PBD {
-                F4::splat(0.0)
-            } else {
-                lanes(&|l| self.compliance[k[l]] * inv_dt2)
-            };
-            let zero = F4::splat(0.0);
-            let len = (ex * ex + ey * ey).sqrt();
-            let live = M4::from_bools([0 < m, 1 < m, 2 < m, 3 < m])
-                & wsum.gt(zero)
-                & len.gt(F4::splat(MIN_LENGTH));
-            let c = len - rest;
-            let within = holds_within(rest, at_x, at_y);
-            holds = holds & (!live | (c + alpha * lambda).abs().le(within));
-            // A dead row solves to zero.
-            let (ex, ey) = (F4::select(live, ex, zero), F4::select(live, ey, zero));
-            let len = F4::select(live, len, F4::splat(1.0));
-            let diag = F4::select(live, wsum + alpha, F4::splat(1.0));
-            let r = F4::select(live, -c - alpha * lambda, zero);
-            for l in 0..m {
-                let q = q0 + l;
-                (unit[q], lens[q]) = ([ex.0[l], ey.0[l]], len.0[l]);
-                (pivots[q], rhs[q]) = (diag.0[l], r.0[l]);
-            }
-        }
-        !(!holds).any()
-    }
-
-    /// [`measure_listed`](Self::measure_listed) for a chain of the `n + 1` points from
-    /// `p0` on and the `n` links from `k0` on, read as slices: the same arithmetic, lane
-    /// for lane, without gathering.
-    #[allow(clippy::too_many_arguments)]
-    fn measure_run<const MODE: u8>(
-        &self,
-        p0: usize,
-        k0: usize,
+    /// The measuring pass of [`lone_chain_newton`](Self::lone_chain_newton): every link's
+    /// offset (in `sc.unit`, made a unit vector by the elimination), length, diagonal and
+    /// right-hand side into `sc`, and whether the chain holds (never, unless it
+    /// `converge`s). Link `q` is link `link(q)` of `at`, from its point `point(q)` to
+    /// `point(q + 1)`. The links do not wait on one another here, so their square roots
+    /// overlap; the division by each length waits for the elimination, off this loop.
+    #[inline(always)]
+    fn measure_chain<const MODE: u8>(
+        at: ChainArrays<'_>,
         n: usize,
+        (point, link): (impl Fn(usize) -> usize, impl Fn(usize) -> usize),
         converge: bool,
-        points: &mut PointsMut<'_>,
         sc: &mut TreeScratch,
         inv_dt2: f32,
     ) -> bool {
-        let p = points.parts();
-        let span = p0..p0 + n + 1;
-        let (sx, sy, w) = (
-            &p.start_x[span.clone()],
-            &p.start_y[span.clone()],
-            &p.inv_mass[span.clone()],
-        );
-        let (dx, dy) = (&p.disp_x[span.clone()], &p.disp_y[span]);
-        let links = k0..k0 + n;
-        let (rest, lambda) = (&self.rest[links.clone()], &self.lambda[links.clone()]);
-        let compliance = &self.compliance[links];
+        let ChainArrays {
+            sx,
+            sy,
+            dx,
+            dy,
+            w,
+            rest,
+            lambda,
+            compliance,
+        } = at;
         let (unit, lens) = (&mut sc.unit[..n], &mut sc.len[..n]);
         let (pivots, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
-        // A plain loop over the slices: the links do not wait on one another, so their
-        // square roots overlap.
         let mut holds = converge;
         for q in 0..n {
-            let ex = (sx[q + 1] - sx[q]) + (dx[q + 1] - dx[q]);
-            let ey = (sy[q + 1] - sy[q]) + (dy[q + 1] - dy[q]);
+            let (i, j, k) = (point(q), point(q + 1), link(q));
+            let ex = (sx[j] - sx[i]) + (dx[j] - dx[i]);
+            let ey = (sy[j] - sy[i]) + (dy[j] - dy[i]);
             let len = (ex * ex + ey * ey).sqrt();
-            let wsum = w[q] + w[q + 1];
+            let wsum = w[i] + w[j];
             let alpha = if MODE == PBD {
                 0.0
             } else {
-                compliance[q] * inv_dt2
+                compliance[k] * inv_dt2
             };
             let live = (wsum > 0.0) & (len > MIN_LENGTH);
-            let c = len - rest[q];
-            let within = holds_within_scalar(rest[q], sx[q] + dx[q], sy[q] + dy[q]);
-            holds &= !live | ((c + alpha * lambda[q]).abs() <= within);
+            let c = len - rest[k];
+            let within = holds_within_scalar(rest[k], sx[i] + dx[i], sy[i] + dy[i]);
+            holds &= !live | ((c + alpha * lambda[k]).abs() <= within);
             // A dead row solves to zero.
             (unit[q], lens[q]) = if live {
                 ([ex, ey], len)
@@ -1365,7 +1311,7 @@ impl DistanceConstraints {
                 ([0.0; 2], 1.0)
             };
             pivots[q] = if live { wsum + alpha } else { 1.0 };
-            rhs[q] = if live { -c - alpha * lambda[q] } else { 0.0 };
+            rhs[q] = if live { -c - alpha * lambda[k] } else { 0.0 };
         }
         holds
     }
@@ -1392,18 +1338,28 @@ impl DistanceConstraints {
             // whether the chain holds. The links do not wait on one another there, so
             // their square roots overlap; the elimination below, which must take them in
             // turn, is only paid for a chain that does not hold yet.
-            let holds = if trees.run[t] {
-                self.measure_run::<MODE>(
-                    chain[0] as usize,
-                    links[0].constraint as usize,
-                    n,
-                    converge,
-                    points,
-                    sc,
-                    inv_dt2,
-                )
-            } else {
-                self.measure_listed::<MODE>(links, chain, converge, points, sc, inv_dt2)
+            let holds = {
+                let p = points.parts();
+                let all = ChainArrays {
+                    sx: p.start_x,
+                    sy: p.start_y,
+                    dx: p.disp_x,
+                    dy: p.disp_y,
+                    w: p.inv_mass,
+                    rest: &self.rest,
+                    lambda: &self.lambda,
+                    compliance: &self.compliance,
+                };
+                if trees.run[t] {
+                    // Cut to the chain: the loop then reads slices, with no bound to check.
+                    let (p0, k0) = (chain[0] as usize, links[0].constraint as usize);
+                    let run = all.cut(p0..p0 + n + 1, k0..k0 + n);
+                    Self::measure_chain::<MODE>(run, n, (|q| q, |q| q), converge, sc, inv_dt2)
+                } else {
+                    let point = |q: usize| chain[q] as usize;
+                    let link = |q: usize| links[q].constraint as usize;
+                    Self::measure_chain::<MODE>(all, n, (point, link), converge, sc, inv_dt2)
+                }
             };
             if holds {
                 return;
@@ -1510,7 +1466,8 @@ impl DistanceConstraints {
                     self.compliance[k] * inv_dt2
                 };
                 let residual = (c + alpha * self.lambda[k]).abs();
-                holds &= residual <= holds_within_one(self.rest[k], points.position(a));
+                let at = points.position(a);
+                holds &= residual <= holds_within_scalar(self.rest[k], at.x, at.y);
             }
         }
         (worst, holds)
