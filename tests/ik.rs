@@ -338,6 +338,72 @@ fn arm_world(
     (w, arm, chains)
 }
 
+/// The fastest of `points`, in m/s.
+fn fastest(w: &World, points: std::ops::Range<usize>) -> f32 {
+    points
+        .map(|i| w.points().velocity(i).unwrap().norm())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn an_arm_holding_a_reachable_target_comes_to_rest_and_sleeps_at_every_substep_count() {
+    // Undamped, as the default world is. Before chains held their pose this arm kept its
+    // joints moving at 5-115 m/s (1-32 substeps) 2-3 s after reaching, and never slept.
+    for solver in SOLVERS {
+        for substeps in [1, 2, 4, 8, 16, 32] {
+            let config = WorldConfig {
+                substeps,
+                sleep: Some(Sleep::default()),
+                ..Default::default()
+            };
+            let (mut w, links, chains) = ik_world(config);
+            let spec = ArmSpec {
+                target: vec2(1.2, 0.9),
+                ..ArmSpec::new(vec2(0.0, 0.0), 4, 0.5)
+            };
+            let arm = scene::arm(&mut w, links, chains, &spec).unwrap();
+            w.edit_stage(chains, |c, _| c.set_solver(arm.chain, solver))
+                .unwrap();
+            let case = format!("{solver:?} at {substeps} substeps");
+            for _ in 0..60 {
+                w.step(1.0 / 60.0).unwrap();
+            }
+            let speed = fastest(&w, arm.points.clone());
+            assert!(speed < 0.01, "{case}: joints at {speed} m/s after 1 s");
+            let tip = w
+                .stage(chains)
+                .unwrap()
+                .tip_error(w.points(), arm.chain)
+                .unwrap();
+            assert!(tip < 1e-3, "{case}: tip {tip} m off");
+            for _ in 0..60 {
+                w.step(1.0 / 60.0).unwrap();
+            }
+            assert!(w.is_asleep(), "{case}: awake after 2 s");
+
+            // A new target wakes the arm, which lets go, reaches it and rests again.
+            let next = vec2(-0.5, 1.5);
+            w.edit_stage(chains, |c, _| c.set_target(arm.chain, next))
+                .unwrap();
+            assert!(!w.is_asleep(), "{case}: a new target left the arm asleep");
+            for _ in 0..120 {
+                w.step(1.0 / 60.0).unwrap();
+            }
+            let tip = w
+                .stage(chains)
+                .unwrap()
+                .tip_error(w.points(), arm.chain)
+                .unwrap();
+            let speed = fastest(&w, arm.points.clone());
+            assert!(tip < 1e-3, "{case}: tip {tip} m off the second target");
+            assert!(
+                speed < 0.01,
+                "{case}: joints at {speed} m/s at the second target"
+            );
+        }
+    }
+}
+
 #[test]
 fn in_a_world_the_arm_reaches_under_gravity_and_straightens_out_of_reach() {
     for solver in SOLVERS {

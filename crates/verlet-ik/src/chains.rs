@@ -158,6 +158,22 @@ impl ChainSpec {
 /// assert_eq!(ik.len(), 1);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
+///
+/// # Holding still
+///
+/// A chain only ever aims its tip; the rest of its points have a one- or more-dimensional
+/// family of poses to choose from that all reach. Left there, the motion of the reach (IK
+/// moves displacement, and the commit turns displacement into velocity) kept swinging
+/// through that family with nothing to damp it, and gravity sagged the tip out of its
+/// tolerance and the solver snapped it back, a cycle of its own: a 4-segment arm holding a
+/// target kept its joints moving at 29 m/s at 8 substeps, and never slept. So a chain
+/// whose tip is within its tolerance after a solve call keeps that pose: every later call
+/// puts the chain back in it (carried along by the root and turned with the root frame),
+/// which undoes each substep's sag before it becomes velocity, so the chain comes to rest
+/// and can sleep. It lets go as soon as the held pose misses the target by more than the
+/// tolerance (the root moved, or the physics pushed the chain away for good) and whenever
+/// the chain is edited (a new target, solver, blend, spec or joint), and solves again from
+/// wherever the chain then is.
 #[derive(Debug, Clone)]
 pub struct IkChains {
     /// Point indices of every chain, root first, back to back.
@@ -171,6 +187,11 @@ pub struct IkChains {
     specs: Vec<ChainSpec>,
     /// IK iterations each chain took in the last solve call.
     iterations: Vec<u32>,
+    /// The pose each chain holds once it has reached its target, as offsets from its root
+    /// in its root frame's coordinates; indexed as `indices`. Meaningful where `holding`.
+    hold: Vec<Vec2>,
+    /// Whether each chain holds its pose (see [`IkChains`]'s "Holding still").
+    holding: Vec<bool>,
     scratch: Scratch,
     /// The points that sleep ([`Stage::set_sleeping`]): a chain whose root does is left alone.
     asleep: SleepMask,
@@ -206,6 +227,8 @@ impl IkChains {
             rest: Vec::new(),
             specs: Vec::new(),
             iterations: Vec::new(),
+            hold: Vec::new(),
+            holding: Vec::new(),
             scratch: Scratch::default(),
             asleep: SleepMask::default(),
             edits: EditLog::default(),
@@ -282,6 +305,8 @@ impl IkChains {
             .extend(std::iter::repeat_n(spec.joint, count - 1));
         self.specs.push(*spec);
         self.iterations.push(0);
+        self.hold.resize(self.indices.len(), Vec2::zeros());
+        self.holding.push(false);
         self.note(self.specs.len() - 1, true);
         if count > self.scratch.pose.len() {
             let s = &mut self.scratch;
@@ -306,6 +331,8 @@ impl IkChains {
             self.start.truncate(len + 1);
             self.specs.truncate(len);
             self.iterations.truncate(len);
+            self.hold.truncate(end);
+            self.holding.truncate(len);
         }
     }
 
@@ -325,7 +352,9 @@ impl IkChains {
     }
 
     /// Records for the world that chain `k` changed: its couplings too when `couples`.
+    /// Records an edit of chain `k`, which also lets go of the pose it held.
     fn note(&mut self, k: usize, couples: bool) {
+        self.holding[k] = false;
         let mut edits = std::mem::take(&mut self.edits);
         if couples {
             edits.couple(self.ties(k));
@@ -503,6 +532,16 @@ impl IkChains {
     }
 }
 
+/// `v` in the coordinates of the unit `frame` (along it, and a quarter turn to its left).
+fn to_frame(frame: Vec2, v: Vec2) -> Vec2 {
+    Vec2::new(frame.dot(&v), frame.perp(&v))
+}
+
+/// The inverse of [`to_frame`].
+fn from_frame(frame: Vec2, v: Vec2) -> Vec2 {
+    Vec2::new(frame.x * v.x - frame.y * v.y, frame.y * v.x + frame.x * v.y)
+}
+
 fn check_target(t: Vec2) -> Result<(), IkError> {
     if is_finite(t) {
         Ok(())
@@ -590,6 +629,8 @@ impl Stage for IkChains {
             rest,
             specs,
             iterations,
+            hold,
+            holding,
             scratch,
             asleep,
             ..
@@ -620,29 +661,49 @@ impl Stage for IkChains {
                 target: (spec.target - points.start(root)) - points.displacement(root),
             };
 
-            let mut error = pose.tip_error();
-            let mut done = 0;
-            while error > spec.tolerance && done < spec.max_iterations {
-                match spec.solver {
-                    Solver::Ccd => ccd::iterate(&mut pose),
-                    Solver::Fabrik => fabrik::iterate(&mut pose, &mut scratch.forward[..n]),
+            // A chain that reached its target holds the pose it reached it in, carried
+            // along by its root and frame, for as long as that pose still reaches.
+            let held = &mut hold[start[k] as usize..start[k + 1] as usize];
+            if holding[k] {
+                for (p, &h) in pose.points.iter_mut().zip(held.iter()) {
+                    *p = from_frame(frame, h);
                 }
-                done += 1;
-                let mut now = pose.tip_error();
-                if now >= error && now > spec.tolerance && pose.on_saddle(spec.tolerance) {
-                    pose.kick();
-                    now = pose.tip_error();
+                if pose.tip_error() > spec.tolerance {
+                    holding[k] = false;
+                    pose.points.copy_from_slice(&scratch.before[..n]);
                 }
-                error = now;
             }
-            iterations[k] = done;
-            pose.restore_lengths(&mut scratch.lengths);
+            if !holding[k] {
+                let mut error = pose.tip_error();
+                let mut done = 0;
+                while error > spec.tolerance && done < spec.max_iterations {
+                    match spec.solver {
+                        Solver::Ccd => ccd::iterate(&mut pose),
+                        Solver::Fabrik => fabrik::iterate(&mut pose, &mut scratch.forward[..n]),
+                    }
+                    done += 1;
+                    let mut now = pose.tip_error();
+                    if now >= error && now > spec.tolerance && pose.on_saddle(spec.tolerance) {
+                        pose.kick();
+                        now = pose.tip_error();
+                    }
+                    error = now;
+                }
+                iterations[k] = done;
+                pose.restore_lengths(&mut scratch.lengths);
+            }
             let limited = pose.limited();
             if spec.blend < 1.0 {
                 pose.blend_from(&scratch.before[..n], spec.blend);
             }
             if limited {
                 pose.restore_limits();
+            }
+            if !holding[k] && pose.tip_error() <= spec.tolerance {
+                for (h, &p) in held.iter_mut().zip(pose.points.iter()) {
+                    *h = to_frame(frame, p);
+                }
+                holding[k] = true;
             }
 
             for ((&q, &new), &old) in chain

@@ -49,8 +49,10 @@
 //! Interleaved, each iteration the IK pulls the pose toward the target and the constraints
 //! and contacts pull it back toward what is physical, and Gauss-Seidel settles on a pose
 //! that satisfies both where both can be satisfied. What the IK moves is displacement, so
-//! the motion it makes is also velocity: a chain keeps swinging when its target stops, and
-//! whips if its target jumps far in one step. The root is never moved by IK: it may be
+//! the motion it makes is also velocity: a chain whips if its target jumps far in one step.
+//! Once its tip is within tolerance a chain holds the pose it got there in, so it comes to
+//! rest and can sleep rather than swing on through the poses that reach (see [`IkChains`],
+//! "Holding still"). The root is never moved by IK: it may be
 //! pinned, or a free point of a body (a creature's shoulder) that the physics moves. The
 //! IK is a drive, not a force between bodies: it has no reaction, so a chain does not
 //! push its body back, and the little its motion stretches the links is all a free root
