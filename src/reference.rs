@@ -106,8 +106,7 @@ mod problems {
                 iterations: self.iterations,
                 gravity,
                 damping,
-                tolerance: None,
-                sleep: None,
+                ..WorldConfig::default()
             };
             let mut w = World::new(config).expect("valid settings");
             w.set_profiling(false);

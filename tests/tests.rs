@@ -12,4 +12,5 @@ mod integration;
 mod mesh;
 mod parallel;
 mod sleep;
+mod stress;
 mod world;

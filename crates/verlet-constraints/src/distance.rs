@@ -358,10 +358,28 @@ impl DistanceConstraints {
                 Err(_) => self.use_solver(InUse::Mesh),
             }
         }
+        self.try_reserve(1)?;
         self.fold_awake();
         self.edits.couple([a, b]);
         self.push(ia, ib, rest, stiffness, compliance);
         Ok(self.a.len() - 1)
+    }
+
+    /// Reserves room for `additional` more constraints, or returns
+    /// [`CoreError::OutOfMemory`](verlet_core::CoreError::OutOfMemory) when the allocator
+    /// cannot give it; the constraints are unchanged either way.
+    pub fn try_reserve(&mut self, additional: usize) -> Result<(), ConstraintError> {
+        let refused = |_| verlet_core::CoreError::OutOfMemory {
+            what: "distance constraints",
+            count: additional,
+        };
+        self.a.try_reserve(additional).map_err(refused)?;
+        self.b.try_reserve(additional).map_err(refused)?;
+        self.rest.try_reserve(additional).map_err(refused)?;
+        self.stiffness.try_reserve(additional).map_err(refused)?;
+        self.compliance.try_reserve(additional).map_err(refused)?;
+        self.lambda.try_reserve(additional).map_err(refused)?;
+        Ok(())
     }
 
     /// Appends a checked link.
@@ -379,13 +397,17 @@ impl DistanceConstraints {
     }
 
     /// Adds every `(a, b, link)` of `links`, or none of them: on the first invalid one the
-    /// set is left as it was. Returns the indices given to the new constraints.
+    /// set is left as it was. Returns the indices given to the new constraints. Room for
+    /// as many as the iterator says it holds at least is reserved first, so a request the
+    /// allocator cannot meet is refused before any is added.
     pub fn add_all<S: PointStorage + ?Sized>(
         &mut self,
         points: &S,
         links: impl IntoIterator<Item = (usize, usize, Link)>,
     ) -> Result<Range<usize>, ConstraintError> {
         let first = self.len();
+        let links = links.into_iter();
+        self.try_reserve(links.size_hint().0)?;
         for (a, b, link) in links {
             if let Err(e) = self.add(points, a, b, link) {
                 self.truncate(first);

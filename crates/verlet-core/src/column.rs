@@ -57,6 +57,16 @@ impl Column {
         self.lines.reserve(lines.saturating_sub(self.lines.len()));
     }
 
+    /// Reserves room for `additional` more floats, or says the allocator refused.
+    pub fn try_reserve(
+        &mut self,
+        additional: usize,
+    ) -> Result<(), std::collections::TryReserveError> {
+        let lines = self.len.saturating_add(additional).div_ceil(LANES);
+        self.lines
+            .try_reserve(lines.saturating_sub(self.lines.len()))
+    }
+
     /// Appends `v`.
     pub fn push(&mut self, v: f32) {
         let (line, lane) = (self.len / LANES, self.len % LANES);

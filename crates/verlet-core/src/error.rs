@@ -54,6 +54,15 @@ pub enum CoreError {
         /// The largest number of points a storage can hold.
         max: usize,
     },
+    /// The allocator could not give room for a request: memory is exhausted, or the request
+    /// is larger than an allocation can be. Nothing was added.
+    #[error("could not reserve memory for {count} more {what}")]
+    OutOfMemory {
+        /// What was being stored, e.g. "points".
+        what: &'static str,
+        /// How many more were asked for.
+        count: usize,
+    },
     /// A damping rate was negative or not finite.
     #[error("damping rate must be finite and >= 0 per second, got {0}")]
     InvalidDampingRate(f32),

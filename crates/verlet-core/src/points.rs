@@ -454,6 +454,7 @@ impl Points {
             return Err(CoreError::TooManyPoints { max: MAX_POINTS });
         }
         let w = point.validate(index)?;
+        self.try_reserve(1)?;
         self.push(point, w);
         Ok(index)
     }
@@ -468,16 +469,16 @@ impl Points {
         for (k, p) in points.iter().enumerate() {
             p.validate(start + k)?;
         }
-        self.reserve(points.len());
+        self.try_reserve(points.len())?;
         for p in points {
             self.push(*p, p.mass.inverse());
         }
         Ok(start..self.len())
     }
 
-    /// Reserves room for `additional` more points.
-    pub fn reserve(&mut self, additional: usize) {
-        for v in [
+    /// Every column, for what is done to all of them alike.
+    fn columns(&mut self) -> [&mut Column; 10] {
+        [
             &mut self.x,
             &mut self.y,
             &mut self.vx,
@@ -488,7 +489,29 @@ impl Points {
             &mut self.fy,
             &mut self.rx,
             &mut self.ry,
-        ] {
+        ]
+    }
+
+    /// Reserves room for `additional` more points, or returns
+    /// [`CoreError::OutOfMemory`] when the allocator cannot give it (some columns may then
+    /// have grown; the points are unchanged). [`add`](Self::add) and
+    /// [`add_all`](Self::add_all) reserve this way, so a request too large to meet is an
+    /// error, not an abort.
+    pub fn try_reserve(&mut self, additional: usize) -> Result<(), CoreError> {
+        for v in self.columns() {
+            v.try_reserve(additional)
+                .map_err(|_| CoreError::OutOfMemory {
+                    what: "points",
+                    count: additional,
+                })?;
+        }
+        Ok(())
+    }
+
+    /// Reserves room for `additional` more points; aborts, as `Vec::reserve` does, when the
+    /// allocator cannot give it (see [`try_reserve`](Self::try_reserve)).
+    pub fn reserve(&mut self, additional: usize) {
+        for v in self.columns() {
             v.reserve(additional);
         }
     }
@@ -509,18 +532,7 @@ impl Points {
     /// Removes every point from index `len` on. Indices below `len` are untouched; used to
     /// undo a partly built body.
     pub fn truncate(&mut self, len: usize) {
-        for v in [
-            &mut self.x,
-            &mut self.y,
-            &mut self.vx,
-            &mut self.vy,
-            &mut self.inv_mass,
-            &mut self.radius,
-            &mut self.fx,
-            &mut self.fy,
-            &mut self.rx,
-            &mut self.ry,
-        ] {
+        for v in self.columns() {
             v.truncate(len);
         }
     }

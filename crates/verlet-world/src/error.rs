@@ -72,6 +72,20 @@ pub enum WorldError {
         /// The value as given, printed.
         value: String,
     },
+    /// A request would take the world past one of its limits ([`WorldConfig::max_points`](crate::WorldConfig::max_points)).
+    #[error(
+        "{requested} more {what} would pass the limit of {limit} (the world has {len}); raise WorldConfig::max_points for bigger scenes"
+    )]
+    LimitExceeded {
+        /// What the limit counts: "points".
+        what: &'static str,
+        /// How many more were asked for (`usize::MAX` for a count too large to compute).
+        requested: usize,
+        /// How many the world holds now.
+        len: usize,
+        /// The limit.
+        limit: usize,
+    },
     /// A stage handle named no stage of this world, or a stage of another type.
     #[error("stage handle {index} does not name a stage of type {expected} in this world")]
     WrongHandle {

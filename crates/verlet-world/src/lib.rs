@@ -42,6 +42,6 @@ pub mod world;
 pub use error::WorldError;
 pub use stats::{StageStats, StepStats};
 pub use world::{
-    FLUSH_EVERY, MAX_ITERATIONS, MAX_SUBSTEPS, MAX_THREADS, MIN_SUBSTEP, PARALLEL_MIN_POINTS,
-    Sleep, StageHandle, World, WorldConfig, step_all,
+    DEFAULT_MAX_POINTS, FLUSH_EVERY, MAX_ITERATIONS, MAX_SUBSTEPS, MAX_THREADS, MIN_SUBSTEP,
+    PARALLEL_MIN_POINTS, Sleep, StageHandle, World, WorldConfig, step_all,
 };

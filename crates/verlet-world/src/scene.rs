@@ -47,6 +47,26 @@ fn check_positive(what: &'static str, v: f32) -> Result<(), WorldError> {
     }
 }
 
+/// Collects `count` items of `items` into a vector reserved up front, refused with
+/// [`WorldError::LimitExceeded`] beyond the world's room for points (`points` is how many
+/// points the items make) and with an out-of-memory error where the allocator cannot give
+/// the room: a builder asked for too much fails before it has allocated anything.
+fn gather<T>(
+    world: &World,
+    points: Option<usize>,
+    count: Option<usize>,
+    items: impl Iterator<Item = T>,
+    what: &'static str,
+) -> Result<Vec<T>, WorldError> {
+    world.check_room(points.unwrap_or(usize::MAX))?;
+    let count = count.unwrap_or(usize::MAX);
+    let mut v = Vec::new();
+    v.try_reserve_exact(count)
+        .map_err(|_| verlet_core::CoreError::OutOfMemory { what, count })?;
+    v.extend(items);
+    Ok(v)
+}
+
 /// A straight rope of `segments` links from `start` to `end`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RopeSpec {
@@ -89,7 +109,7 @@ impl RopeSpec {
         }
     }
 
-    fn points(&self) -> Result<Vec<Point>, WorldError> {
+    fn points(&self, world: &World) -> Result<Vec<Point>, WorldError> {
         check_vec("rope start", self.start)?;
         check_vec("rope end", self.end)?;
         if self.segments == 0 {
@@ -100,22 +120,22 @@ impl RopeSpec {
             check_positive("rope end mass", m)?;
         }
         let n = self.segments;
-        Ok((0..=n)
-            .map(|k| {
-                let p = self.start + (self.end - self.start) * (k as f32 / n as f32);
-                let mass = if k == n {
-                    self.end_mass.unwrap_or(self.point_mass)
-                } else {
-                    self.point_mass
-                };
-                let pt = Point::new(p).with_mass(mass).with_radius(self.radius);
-                if (k == 0 && self.pin_start) || (k == n && self.pin_end) {
-                    pt.pinned()
-                } else {
-                    pt
-                }
-            })
-            .collect())
+        let count = n.checked_add(1);
+        let points = (0..=n).map(|k| {
+            let p = self.start + (self.end - self.start) * (k as f32 / n as f32);
+            let mass = if k == n {
+                self.end_mass.unwrap_or(self.point_mass)
+            } else {
+                self.point_mass
+            };
+            let pt = Point::new(p).with_mass(mass).with_radius(self.radius);
+            if (k == 0 && self.pin_start) || (k == n && self.pin_end) {
+                pt.pinned()
+            } else {
+                pt
+            }
+        });
+        gather(world, count, count, points, "rope points")
     }
 }
 
@@ -130,7 +150,7 @@ pub struct Rope {
 
 /// Adds the points of `spec` only, with no constraints: a free string of points.
 pub fn rope_points(world: &mut World, spec: &RopeSpec) -> Result<Range<usize>, WorldError> {
-    let pts = spec.points()?;
+    let pts = spec.points(world)?;
     world.add_points(&pts)
 }
 
@@ -142,7 +162,7 @@ pub fn rope(
     links: StageHandle<DistanceConstraints>,
     spec: &RopeSpec,
 ) -> Result<Rope, WorldError> {
-    let pts = spec.points()?;
+    let pts = spec.points(world)?;
     world.stage(links)?;
     spec.link.validate()?;
     let mark = world.points().len();
@@ -261,20 +281,31 @@ pub fn cloth(
     world.stage(links)?;
     spec.link.validate()?;
     let (w, h) = (spec.columns, spec.rows);
+    let count = w.checked_mul(h);
+    world.check_room(count.unwrap_or(usize::MAX))?;
     // Storage order within a row: even columns, then odd ones.
     let columns: Vec<usize> = (0..w).step_by(2).chain((1..w).step_by(2)).collect();
-    let pts: Vec<Point> = (0..h)
+    let pts = (0..h)
         .flat_map(|r| columns.iter().map(move |&c| (r, c)))
         .map(|(r, c)| {
             let p = spec.top_left + Vec2::new(c as f32, -(r as f32)) * spec.spacing;
             let pt = Point::new(p).with_mass(spec.point_mass);
             if r == 0 { pt.pinned() } else { pt }
-        })
-        .collect();
+        });
+    let pts = gather(world, count, count, pts, "cloth points")?;
+    // Verticals and horizontals, and two diagonals a cell with shear.
+    let cells = (w - 1) * (h - 1);
+    let link_count = (h - 1) * w + h * (w - 1) + if spec.shear { 2 * cells } else { 0 };
+    let mut pairs = gather(
+        world,
+        Some(0),
+        Some(link_count),
+        std::iter::empty(),
+        "cloth links",
+    )?;
     let mark = world.points().len();
     let points = world.add_points(&pts)?;
     let at = |r: usize, c: usize| points.start + r * w + cloth_slot(w, c);
-    let mut pairs = Vec::new();
     for r in 0..h - 1 {
         for c in 0..w {
             pairs.push((at(r, c), at(r + 1, c)));
@@ -414,15 +445,14 @@ pub fn blob(
     spec.link.validate()?;
     spec.area.validate()?;
     let n = spec.points;
-    let pts: Vec<Point> = (0..n)
-        .map(|k| {
-            let a = TAU * k as f32 / n as f32;
-            Point::new(spec.centre + Vec2::new(a.cos(), a.sin()) * spec.radius)
-                .with_mass(spec.point_mass)
-                .with_radius(spec.point_radius)
-                .with_velocity(spec.velocity)
-        })
-        .collect();
+    let pts = (0..n).map(|k| {
+        let a = TAU * k as f32 / n as f32;
+        Point::new(spec.centre + Vec2::new(a.cos(), a.sin()) * spec.radius)
+            .with_mass(spec.point_mass)
+            .with_radius(spec.point_radius)
+            .with_velocity(spec.velocity)
+    });
+    let pts = gather(world, Some(n), Some(n), pts, "blob points")?;
     let mark = world.points().len();
     let ring = world.add_points(&pts)?;
     let pairs = (0..n).map(|k| (ring.start + k, ring.start + (k + 1) % n, spec.link));
@@ -670,15 +700,23 @@ pub fn block(
     spec.link.validate()?;
     let (w, h) = (spec.columns, spec.rows);
     let (sin, cos) = spec.angle.sin_cos();
-    let pts: Vec<Point> = (0..h * w)
-        .map(|k| {
-            let local = Vec2::new((k % w) as f32, (k / w) as f32) * spec.spacing;
-            Point::new(spec.origin + verlet_core::math::rotate(local, cos, sin))
-                .with_mass(spec.point_mass)
-                .with_radius(spec.point_radius)
-        })
-        .collect();
-    let mut pairs = Vec::new();
+    let count = w.checked_mul(h);
+    let pts = (0..count.unwrap_or(0)).map(|k| {
+        let local = Vec2::new((k % w) as f32, (k / w) as f32) * spec.spacing;
+        Point::new(spec.origin + verlet_core::math::rotate(local, cos, sin))
+            .with_mass(spec.point_mass)
+            .with_radius(spec.point_radius)
+    });
+    let pts = gather(world, count, count, pts, "block points")?;
+    // Right and up from every point but the last column and row, two diagonals a cell.
+    let link_count = (h - 1) * w + h * (w - 1) + 2 * (w - 1) * (h - 1);
+    let mut pairs = gather(
+        world,
+        Some(0),
+        Some(link_count),
+        std::iter::empty(),
+        "block links",
+    )?;
     for r in 0..h {
         for c in 0..w {
             let at = |r: usize, c: usize| r * w + c;
@@ -739,6 +777,12 @@ pub fn tentacles(
     if count == 0 {
         return Err(bad("tentacle count", count));
     }
+    // Every arm's points, checked before the first arm is built.
+    let points = spec
+        .segments
+        .checked_add(1)
+        .and_then(|n| n.checked_mul(count));
+    world.check_room(points.unwrap_or(usize::MAX))?;
     let last = Vec2::x() * (spacing * (count - 1) as f32);
     check_vec("tentacle row end", spec.root + last)?;
     check_vec("tentacle row target", spec.target + last)?;

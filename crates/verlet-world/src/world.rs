@@ -38,6 +38,12 @@ pub const PARALLEL_MIN_POINTS: usize = 32 * 1024;
 /// (`cargo bench --bench integration`); once in 16 steps it is within that bench's noise.
 pub const FLUSH_EVERY: u64 = 16;
 
+/// The most points a world holds unless its [`WorldConfig::max_points`] says otherwise:
+/// 2^24, 16,777,216 points, about 670 MB of point storage (ten `f32` columns) before any
+/// constraint. A 4,096 x 4,096 cloth fits; a request for more is refused with
+/// [`WorldError::LimitExceeded`] before anything is allocated for it.
+pub const DEFAULT_MAX_POINTS: usize = 1 << 24;
+
 /// The world's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorldConfig {
@@ -59,6 +65,13 @@ pub struct WorldConfig {
     /// it (see [`World::is_point_asleep`]); a world all of whose bodies sleep does no work
     /// at all. `None` (the default) never sleeps.
     pub sleep: Option<Sleep>,
+    /// The most points the world may hold (default [`DEFAULT_MAX_POINTS`]; at most
+    /// [`verlet_core::MAX_POINTS`], which a larger value means). Adding points beyond it,
+    /// one by one or through a scene builder, is refused with
+    /// [`WorldError::LimitExceeded`] before anything is allocated, so a mistyped size
+    /// gets an error rather than an out-of-memory abort. Raise it for bigger scenes;
+    /// lowering it below the points a world already has refuses only further additions.
+    pub max_points: usize,
 }
 
 /// When a body may fall asleep: every point of it, pinned ones included, slower than
@@ -106,6 +119,7 @@ impl Default for WorldConfig {
             iterations: 2,
             tolerance: None,
             sleep: None,
+            max_points: DEFAULT_MAX_POINTS,
         }
     }
 }
@@ -449,15 +463,34 @@ impl World {
 
     // ----- points -------------------------------------------------------------------
 
-    /// Adds a point; see [`Points::add`].
+    /// Whether `count` more points fit within [`WorldConfig::max_points`]: the check
+    /// [`add_points`](Self::add_points) and the scene builders make before they allocate.
+    pub fn check_room(&self, count: usize) -> Result<(), WorldError> {
+        let limit = self.config.max_points.min(verlet_core::MAX_POINTS);
+        let len = self.points.len();
+        if count > limit.saturating_sub(len) {
+            return Err(WorldError::LimitExceeded {
+                what: "points",
+                requested: count,
+                len,
+                limit,
+            });
+        }
+        Ok(())
+    }
+
+    /// Adds a point; see [`Points::add`]. Refused beyond [`WorldConfig::max_points`].
     pub fn add_point(&mut self, point: Point) -> Result<usize, WorldError> {
+        self.check_room(1)?;
         let r = self.points.add(point)?;
         self.islands.invalidate();
         Ok(r)
     }
 
-    /// Adds all of `points` or none; see [`Points::add_all`].
+    /// Adds all of `points` or none; see [`Points::add_all`]. Refused beyond
+    /// [`WorldConfig::max_points`].
     pub fn add_points(&mut self, points: &[Point]) -> Result<Range<usize>, WorldError> {
+        self.check_room(points.len())?;
         let r = self.points.add_all(points)?;
         self.islands.invalidate();
         Ok(r)
