@@ -137,7 +137,7 @@ fn a_link_request_the_allocator_cannot_meet_is_an_error_not_an_abort() {
         .add_points(&[Point::new(vec2(0.0, 0.0)), Point::new(vec2(1.0, 0.0))])
         .unwrap();
     // An iterator that says it holds 2^62 links: room for them is reserved first.
-    let many = std::iter::repeat((ab.start, ab.start + 1, Link::rigid())).take(1 << 62);
+    let many = std::iter::repeat_n((ab.start, ab.start + 1, Link::rigid()), 1 << 62);
     let e = w.edit_stage(links, |d, p| d.add_all(p, many)).unwrap_err();
     assert!(
         matches!(
@@ -150,4 +150,84 @@ fn a_link_request_the_allocator_cannot_meet_is_an_error_not_an_abort() {
     );
     assert_eq!(w.stage(links).unwrap().len(), 0);
     w.step(1.0 / 60.0).unwrap();
+}
+
+/// The fastest point of `w`, in m/s.
+fn fastest(w: &World) -> f32 {
+    (0..w.points().len())
+        .map(|i| w.points().velocity(i).unwrap().norm())
+        .fold(0.0, f32::max)
+}
+
+/// A 30 x 30 cloth whose links all want twice the length they were built at: a start that
+/// violates every constraint by half its rest length.
+fn compressed_cloth(projection: Projection, substeps: u32, iterations: u32) -> World {
+    let mut w = World::new(WorldConfig {
+        substeps,
+        iterations,
+        ..Default::default()
+    })
+    .unwrap();
+    let links = w.add_stage(DistanceConstraints::new(projection)).unwrap();
+    let cloth = scene::cloth(&mut w, links, &ClothSpec::new(vec2(0.0, 0.0), 30, 30)).unwrap();
+    w.edit_stage(links, |d, _| {
+        cloth.links.clone().try_for_each(|k| {
+            let rest = d.rest_length(k).unwrap();
+            d.set_rest_length(k, 2.0 * rest)
+        })
+    })
+    .unwrap();
+    w
+}
+
+#[test]
+fn a_relaxed_violated_start_moves_no_faster_than_its_own_fall() {
+    // Once relaxed, the cloth starts from rest with its links at their lengths, so no
+    // point can move faster than a fall from the top row to the bottom of the fully
+    // extended cloth (29 links of 0.1 m) would make it: the speed bound of energy
+    // conservation. Stepped straight from the violated start, the same cloth reached
+    // 14.5 m/s at 1 x 1 and 50 m/s (SHAKE, 32 x 1) within 10 s at frames of 0.1 s.
+    let bound = (2.0f32 * 9.81 * 2.9).sqrt();
+    for projection in [Projection::Pbd, Projection::Xpbd, Projection::Shake] {
+        for (substeps, iterations) in [(1, 1), (1, 4), (8, 2), (32, 1)] {
+            let case = format!("{projection:?} {substeps} x {iterations}");
+            let mut raw = compressed_cloth(projection, substeps, iterations);
+            let mut relaxed = compressed_cloth(projection, substeps, iterations);
+            let r = relaxed.relax(50).unwrap();
+            assert_eq!(r.repaired_points, 0, "{case}");
+            assert_eq!(fastest(&relaxed), 0.0, "{case}: relaxing set points moving");
+            let (mut worst_raw, mut worst) = (0.0f32, 0.0f32);
+            for _ in 0..100 {
+                raw.step(0.1).unwrap();
+                relaxed.step(0.1).unwrap();
+                worst_raw = worst_raw.max(fastest(&raw));
+                worst = worst.max(fastest(&relaxed));
+            }
+            assert!(worst < bound, "{case}: {worst} m/s relaxed, bound {bound}");
+            assert!(
+                worst_raw > bound,
+                "{case}: the unrelaxed start did not explode ({worst_raw})"
+            );
+        }
+    }
+}
+
+#[test]
+fn relaxing_keeps_velocities_and_refuses_bad_rounds() {
+    let mut w = compressed_cloth(Projection::Xpbd, 8, 2);
+    let moving = 40;
+    w.set_velocity(moving, vec2(1.0, -2.0)).unwrap();
+    let before: Vec<Vec2> = w.points().positions().collect();
+    for bad in [0, verlet::world::MAX_ITERATIONS + 1] {
+        assert!(matches!(
+            w.relax(bad),
+            Err(WorldError::InvalidIterations { .. })
+        ));
+    }
+    assert_eq!(w.points().positions().collect::<Vec<_>>(), before);
+    let r = w.relax(10).unwrap();
+    assert!(r.worst_before.unwrap() >= 0.05 - 1e-6);
+    assert_eq!(w.points().velocity(moving), Some(vec2(1.0, -2.0)));
+    assert_eq!(w.time(), 0.0);
+    assert_ne!(w.points().positions().collect::<Vec<_>>(), before);
 }
