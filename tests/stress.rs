@@ -5,8 +5,9 @@
 //! Long soaks (10^5 steps of every example scene) are `#[ignore]`d; run them with
 //! `cargo test --release --test tests stress -- --ignored`.
 
+use verlet::CoreError;
 use verlet::prelude::*;
-use verlet::{CoreError, world::DEFAULT_MAX_POINTS};
+use verlet::world::{DEFAULT_MAX_POINTS, HealthCheck};
 
 /// A world of `config` with one distance stage.
 fn linked(config: WorldConfig) -> (World, StageHandle<DistanceConstraints>) {
@@ -230,4 +231,135 @@ fn relaxing_keeps_velocities_and_refuses_bad_rounds() {
     assert_eq!(w.points().velocity(moving), Some(vec2(1.0, -2.0)));
     assert_eq!(w.time(), 0.0);
     assert_ne!(w.points().positions().collect::<Vec<_>>(), before);
+}
+
+/// A user's stage gone wrong: it moves `point` by a displacement that is not finite, or
+/// (with `velocity`) writes a velocity that is not finite after the commit.
+struct Saboteur {
+    point: usize,
+    velocity: bool,
+}
+
+impl Stage for Saboteur {
+    fn name(&self) -> &str {
+        "saboteur"
+    }
+    fn has_work(&self) -> bool {
+        true
+    }
+    fn validate(&self, n: usize) -> Result<(), CoreError> {
+        verlet::check_indices("saboteur", [self.point], n)
+    }
+    fn solve(&mut self, p: &mut verlet::PointsMut<'_>, _: &StepContext) {
+        if !self.velocity {
+            p.translate(self.point, vec2(f32::NAN, 0.0));
+        }
+    }
+    fn end_substep(&mut self, v: &mut verlet::VelocitiesMut<'_>, _: &StepContext) {
+        if self.velocity {
+            v.set_velocity(self.point, vec2(f32::INFINITY, 0.0));
+        }
+    }
+}
+
+#[test]
+fn health_names_held_points_non_finite_points_and_quarantined_stages() {
+    let check = HealthCheck::default();
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let links = w
+        .add_stage(DistanceConstraints::new(Projection::Xpbd))
+        .unwrap();
+    scene::rope(
+        &mut w,
+        links,
+        &RopeSpec::new(vec2(0.0, 0.0), vec2(1.0, 0.0), 10),
+    )
+    .unwrap();
+    w.step(1.0 / 60.0).unwrap();
+    let health = w.health(&check);
+    assert!(health.is_healthy(), "{health}");
+    assert!(health.fastest.unwrap().1 > 0.1, "the rope falls: {health}");
+
+    // A stage that moves point 5 by NaN every iteration: the step holds it in place.
+    let sab = w
+        .add_stage(Saboteur {
+            point: 5,
+            velocity: false,
+        })
+        .unwrap();
+    w.step(1.0 / 60.0).unwrap();
+    let health = w.health(&check);
+    assert_eq!(health.repaired, [5], "{health}");
+    assert!(health.non_finite.is_empty() && !health.is_healthy());
+    assert!(
+        health.to_string().contains("1 points held in place: [5]"),
+        "{health}"
+    );
+
+    // Writing a velocity after the commit is the one way a non-finite value gets in: the
+    // next prediction cannot move the point, which is held again, and the stage makes its
+    // velocity infinite once more.
+    w.edit_stage(sab, |s, _| {
+        s.velocity = true;
+        Ok::<_, WorldError>(())
+    })
+    .unwrap();
+    w.step(1.0 / 60.0).unwrap();
+    let health = w.health(&check);
+    assert_eq!(health.repaired, [5], "{health}");
+    assert_eq!(health.non_finite, [5], "{health}");
+
+    // An edit that breaks the stage quarantines it, and health names it.
+    let err = w.edit_stage(sab, |s, _| {
+        s.point = 99;
+        Ok::<_, WorldError>(())
+    });
+    assert!(matches!(err, Err(WorldError::InvalidStage { .. })));
+    let health = w.health(&check);
+    assert_eq!(health.quarantined, [(sab.index(), "saboteur".to_string())]);
+}
+
+#[test]
+fn health_shows_a_violated_start_exploding_and_the_same_start_relaxed() {
+    let w0 = compressed_cloth(Projection::Xpbd, 1, 1);
+    let start = w0.energy().total();
+    let check = HealthCheck {
+        energy: Some(verlet::world::EnergyBound {
+            reference: start,
+            allowance: 0.01,
+        }),
+        ..HealthCheck::default()
+    };
+    // The pinned top row's 29 links can never reach their rest lengths.
+    let top_row = 29;
+    let mut raw = compressed_cloth(Projection::Xpbd, 1, 1);
+    let mut relaxed = compressed_cloth(Projection::Xpbd, 1, 1);
+    let all = raw.health(&check);
+    assert_eq!(
+        all.strained.len(),
+        29 * 30 + 30 * 29,
+        "every link starts at half its rest"
+    );
+    relaxed.relax(50).unwrap();
+    raw.step(0.1).unwrap();
+    relaxed.step(0.1).unwrap();
+    let exploding = raw.health(&check);
+    let calm = relaxed.health(&check);
+    assert!(exploding.energy_excess.unwrap() > 1.0, "{exploding}");
+    assert!(calm.energy_excess.is_none(), "{calm}");
+    // Relaxed, what is left strained beyond 1.5 after a frame of 0.1 s is the top row and
+    // a few links of the swing (11 measured), against 261 links unrelaxed.
+    let top: Vec<usize> = calm
+        .strained
+        .iter()
+        .filter(|s| s.ratio == 0.5)
+        .map(|s| s.constraint)
+        .collect();
+    assert_eq!(top.len(), top_row, "{calm}");
+    assert!(calm.strained.len() < top_row + 20, "{calm}");
+    assert!(
+        exploding.strained.len() > 5 * calm.strained.len(),
+        "{exploding}"
+    );
+    assert!(exploding.fastest.unwrap().1 > 5.0 * calm.fastest.unwrap().1);
 }

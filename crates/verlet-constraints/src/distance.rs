@@ -366,7 +366,7 @@ impl DistanceConstraints {
     }
 
     /// Reserves room for `additional` more constraints, or returns
-    /// [`CoreError::OutOfMemory`](verlet_core::CoreError::OutOfMemory) when the allocator
+    /// [`CoreError::OutOfMemory`] when the allocator
     /// cannot give it; the constraints are unchanged either way.
     pub fn try_reserve(&mut self, additional: usize) -> Result<(), ConstraintError> {
         let refused = |_| verlet_core::CoreError::OutOfMemory {
@@ -1849,6 +1849,20 @@ impl Stage for DistanceConstraints {
             })
             .fold(0.0f32, f32::max);
         Some(worst)
+    }
+
+    /// A link's length over its rest length.
+    fn strained(&self, points: &PointSlices<'_>, factor: f32, report: &mut dyn FnMut(usize, f32)) {
+        for k in 0..self.len() {
+            let rest = self.rest[k];
+            if rest > 0.0 {
+                let (i, j) = (self.a[k] as usize, self.b[k] as usize);
+                let ratio = (points.position(j) - points.position(i)).norm() / rest;
+                if verlet_core::stage::beyond(ratio, factor) {
+                    report(k, ratio);
+                }
+            }
+        }
     }
 }
 

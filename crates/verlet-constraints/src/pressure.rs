@@ -513,6 +513,21 @@ impl Stage for AreaConstraints {
             .fold(0.0f32, f32::max);
         Some(worst)
     }
+
+    /// A polygon's area over its target: below `1 / factor` for a collapsed or inverted
+    /// one (an inverted polygon's area is negative).
+    fn strained(&self, points: &PointSlices<'_>, factor: f32, report: &mut dyn FnMut(usize, f32)) {
+        for k in 0..self.len() {
+            let target = self.target[k];
+            if target > 0.0 {
+                let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
+                let ratio = shoelace(poly, points) / target;
+                if verlet_core::stage::beyond(ratio, factor) {
+                    report(k, ratio);
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -59,8 +59,8 @@ pub fn predict_parallel<S: PointStorage + ?Sized>(
     damping: Damping,
     threads: u32,
 ) {
-    let split = |s: PointSlicesMut<'_>| predict_slices(s, h, h_prev, gravity, damping);
-    in_parts(points.slices_mut(), threads, &split);
+    let split = |s: PointSlicesMut<'_>, _| predict_slices(s, h, h_prev, gravity, damping);
+    in_parts(points.slices_mut(), 0, threads, &split);
 }
 
 fn predict_slices(s: PointSlicesMut<'_>, h: f32, h_prev: f32, gravity: Vec2, damping: Damping) {
@@ -181,7 +181,7 @@ impl Kick {
 /// never committed: that point keeps its position and comes to rest. Returns how many
 /// points were repaired that way, which the world reports in its stats.
 pub fn commit<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
-    commit_slices::<false>(points.slices_mut(), h, None)
+    commit_slices::<false>(points.slices_mut(), h, None, None)
 }
 
 /// [`commit`], and every committed position, velocity and residual smaller than [`TINY`]
@@ -197,7 +197,7 @@ pub fn commit<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
 /// of every 16th step: in every commit the flush makes predict and commit 4–9 % slower
 /// (`cargo bench --bench integration`).
 pub fn commit_flush<S: PointStorage + ?Sized>(points: &mut S, h: f32) -> usize {
-    commit_slices::<true>(points.slices_mut(), h, None)
+    commit_slices::<true>(points.slices_mut(), h, None, None)
 }
 
 /// The substep [`commit_predict`] predicts.
@@ -225,14 +225,14 @@ pub fn commit_predict<S: PointStorage + ?Sized>(
     h: f32,
     next: NextSubstep,
 ) -> usize {
-    commit_slices::<false>(points.slices_mut(), h, Some(&Kick::next(h, next)))
+    commit_slices::<false>(points.slices_mut(), h, Some(&Kick::next(h, next)), None)
 }
 
 /// [`commit`] split across `threads` threads of the current rayon pool when there are
 /// enough points to pay for it; the same result for any `threads`.
 #[cfg(feature = "parallel")]
 pub fn commit_parallel<S: PointStorage + ?Sized>(points: &mut S, h: f32, threads: u32) -> usize {
-    commit_in_parts::<false>(points.slices_mut(), h, None, threads)
+    commit_in_parts::<false>(points.slices_mut(), h, None, threads, None)
 }
 
 /// [`commit_flush`] split across `threads` threads of the current rayon pool when there
@@ -243,7 +243,7 @@ pub fn commit_flush_parallel<S: PointStorage + ?Sized>(
     h: f32,
     threads: u32,
 ) -> usize {
-    commit_in_parts::<true>(points.slices_mut(), h, None, threads)
+    commit_in_parts::<true>(points.slices_mut(), h, None, threads, None)
 }
 
 /// [`commit_predict`] split across `threads` threads of the current rayon pool when there
@@ -255,7 +255,13 @@ pub fn commit_predict_parallel<S: PointStorage + ?Sized>(
     next: NextSubstep,
     threads: u32,
 ) -> usize {
-    commit_in_parts::<false>(points.slices_mut(), h, Some(&Kick::next(h, next)), threads)
+    commit_in_parts::<false>(
+        points.slices_mut(),
+        h,
+        Some(&Kick::next(h, next)),
+        threads,
+        None,
+    )
 }
 
 #[cfg(feature = "parallel")]
@@ -264,30 +270,97 @@ fn commit_in_parts<const FLUSH: bool>(
     h: f32,
     next: Option<&Kick>,
     threads: u32,
+    log: Option<Log<'_>>,
 ) -> usize {
     let repaired = std::sync::atomic::AtomicUsize::new(0);
-    let count = |s: PointSlicesMut<'_>| {
+    let count = |s: PointSlicesMut<'_>, at: usize| {
+        let log = log.map(|(held, base)| (held, base + at));
         repaired.fetch_add(
-            commit_slices::<FLUSH>(s, h, next),
+            commit_slices::<FLUSH>(s, h, next, log),
             std::sync::atomic::Ordering::Relaxed,
         );
     };
-    in_parts(s, threads, &count);
+    in_parts(s, 0, threads, &count);
     repaired.into_inner()
 }
 
+/// The points a commit held in place because their displacement was not finite, by
+/// index: for a caller that wants to say which, as a world's health report does. Filled
+/// only on that rare path, so a commit that repairs nothing never touches it.
+#[derive(Debug, Default)]
+pub struct Held(std::sync::Mutex<Vec<u32>>);
+
+impl Held {
+    /// The indices recorded since the last [`clear`](Self::clear), in no fixed order when
+    /// threads committed; sorted, they are the same for any thread count.
+    pub fn indices(&mut self) -> &mut Vec<u32> {
+        self.0.get_mut().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Forgets the indices (keeping the memory).
+    pub fn clear(&mut self) {
+        self.indices().clear();
+    }
+
+    fn record(&self, index: usize) {
+        let mut held = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        held.push(index as u32);
+    }
+}
+
+/// Where a commit records what it held: the log, and the index of the slices' first point.
+type Log<'a> = (&'a Held, usize);
+
+/// Any of the commits of this module ([`commit`], [`commit_flush`], and with a `next`
+/// substep [`commit_predict`]; across `threads` threads with the `parallel` feature), with
+/// the bits of that call, which also records in `held` each point it holds in place,
+/// numbered from `base` (the index of the slices' first point in the storage they were
+/// cut from).
+pub fn commit_recording(
+    s: PointSlicesMut<'_>,
+    h: f32,
+    flush: bool,
+    next: Option<NextSubstep>,
+    threads: u32,
+    held: &Held,
+    base: usize,
+) -> usize {
+    let kick = next.map(|next| Kick::next(h, next));
+    let log = Some((held, base));
+    #[cfg(feature = "parallel")]
+    if threads > 1 {
+        return if flush {
+            commit_in_parts::<true>(s, h, kick.as_ref(), threads, log)
+        } else {
+            commit_in_parts::<false>(s, h, kick.as_ref(), threads, log)
+        };
+    }
+    let _ = threads;
+    if flush {
+        commit_slices::<true>(s, h, kick.as_ref(), log)
+    } else {
+        commit_slices::<false>(s, h, kick.as_ref(), log)
+    }
+}
+
 /// Commits a substep of length `h`: with `FLUSH`, tiny values go to zero; with a `next`
-/// prediction, each block of points is then predicted for the next substep.
-fn commit_slices<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32, next: Option<&Kick>) -> usize {
+/// prediction, each block of points is then predicted for the next substep. Points held in
+/// place go into the `log`, if there is one.
+fn commit_slices<const FLUSH: bool>(
+    s: PointSlicesMut<'_>,
+    h: f32,
+    next: Option<&Kick>,
+    log: Option<Log<'_>>,
+) -> usize {
     if s.len() < FEW_POINTS {
-        return commit_points::<FLUSH>(s, h, next);
+        return commit_points::<FLUSH>(s, h, next, log);
     }
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
-        return unsafe { commit_avx2::<FLUSH>(s, h, next) };
+        return unsafe { commit_avx2::<FLUSH>(s, h, next, log) };
     }
-    commit_loop::<FLUSH>(s, h, next)
+    commit_loop::<FLUSH>(s, h, next, log)
 }
 
 /// [`commit_loop`] compiled for AVX2: the same operations in 8 lanes, so the same bits.
@@ -300,8 +373,9 @@ unsafe fn commit_avx2<const FLUSH: bool>(
     s: PointSlicesMut<'_>,
     h: f32,
     next: Option<&Kick>,
+    log: Option<Log<'_>>,
 ) -> usize {
-    commit_loop::<FLUSH>(s, h, next)
+    commit_loop::<FLUSH>(s, h, next, log)
 }
 
 /// The commit in blocks of [`COMMIT_BLOCK`] points. A block whose sums are all finite, as
@@ -311,11 +385,19 @@ unsafe fn commit_avx2<const FLUSH: bool>(
 /// loop was slower than the scalar one.) A block with a non-finite sum goes point by point
 /// and keeps the old position of each such point.
 #[inline(always)]
-fn commit_loop<const FLUSH: bool>(mut s: PointSlicesMut<'_>, h: f32, next: Option<&Kick>) -> usize {
+fn commit_loop<const FLUSH: bool>(
+    mut s: PointSlicesMut<'_>,
+    h: f32,
+    next: Option<&Kick>,
+    log: Option<Log<'_>>,
+) -> usize {
     let mut repaired = 0;
+    let mut at = 0;
     while !s.is_empty() {
         let (block, rest) = s.split_at(COMMIT_BLOCK);
         s = rest;
+        let first = at;
+        at += block.len();
         let PointSlicesMut {
             x,
             y,
@@ -334,7 +416,7 @@ fn commit_loop<const FLUSH: bool>(mut s: PointSlicesMut<'_>, h: f32, next: Optio
         if bad == 0 {
             commit_block::<FLUSH>(six, h);
         } else {
-            repaired += repair_block::<FLUSH>(six, h);
+            repaired += repair_block::<FLUSH>(six, h, log.map(|(held, base)| (held, base + first)));
         }
         if let Some(next) = next {
             predict_loop(
@@ -362,7 +444,12 @@ const FEW_POINTS: usize = 16;
 
 /// The commit of [`commit_loop`], and the prediction of `next` if there is one, a point at
 /// a time.
-fn commit_points<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32, next: Option<&Kick>) -> usize {
+fn commit_points<const FLUSH: bool>(
+    s: PointSlicesMut<'_>,
+    h: f32,
+    next: Option<&Kick>,
+    log: Option<Log<'_>>,
+) -> usize {
     let n = s.len();
     let PointSlicesMut {
         x,
@@ -391,8 +478,7 @@ fn commit_points<const FLUSH: bool>(s: PointSlicesMut<'_>, h: f32, next: Option<
         if ok {
             [x[i], y[i], vx[i], vy[i], rx[i], ry[i]] = c;
         } else {
-            vx[i] = 0.0;
-            vy[i] = 0.0;
+            hold(vx, vy, i, log);
             repaired += 1;
         }
         if let Some(kick) = next {
@@ -430,19 +516,32 @@ fn commit_block<const FLUSH: bool>([x, y, vx, vy, rx, ry]: [&mut [f32]; 6], h: f
 /// comes to rest; the others commit as in [`commit_block`]. Returns how many were kept.
 #[cold]
 #[inline(never)]
-fn repair_block<const FLUSH: bool>([x, y, vx, vy, rx, ry]: [&mut [f32]; 6], h: f32) -> usize {
+fn repair_block<const FLUSH: bool>(
+    [x, y, vx, vy, rx, ry]: [&mut [f32]; 6],
+    h: f32,
+    log: Option<Log<'_>>,
+) -> usize {
     let mut repaired = 0;
     for i in 0..x.len() {
         let (c, ok) = committed::<FLUSH>([x[i], y[i]], [vx[i], vy[i]], [rx[i], ry[i]], h);
         if ok {
             [x[i], y[i], vx[i], vy[i], rx[i], ry[i]] = c;
         } else {
-            vx[i] = 0.0;
-            vy[i] = 0.0;
+            hold(vx, vy, i, log);
             repaired += 1;
         }
     }
     repaired
+}
+
+/// Holds point `i` of the slices in place, at rest, and records it in the `log`.
+#[cold]
+fn hold(vx: &mut [f32], vy: &mut [f32], i: usize, log: Option<Log<'_>>) {
+    vx[i] = 0.0;
+    vy[i] = 0.0;
+    if let Some((held, base)) = log {
+        held.record(base + i);
+    }
 }
 
 /// One point's commit from its position `p`, displacement `d` and the residual `r` that
@@ -471,21 +570,27 @@ fn flush<const FLUSH: bool>(v: f32) -> f32 {
 #[cfg(feature = "parallel")]
 pub const PARALLEL_MIN_POINTS: usize = 32 * 1024;
 
-/// Runs `work` on `threads` contiguous parts of the slices, in parallel (rayon::join,
+/// Runs `work` on `threads` contiguous parts of the slices (with the index of each part's
+/// first point, counting the slices' first as `at`), in parallel (rayon::join,
 /// recursively, so nothing is allocated), or on the whole when the parts would be small.
 #[cfg(feature = "parallel")]
-fn in_parts(s: PointSlicesMut<'_>, threads: u32, work: &(impl Fn(PointSlicesMut<'_>) + Sync)) {
+fn in_parts(
+    s: PointSlicesMut<'_>,
+    at: usize,
+    threads: u32,
+    work: &(impl Fn(PointSlicesMut<'_>, usize) + Sync),
+) {
     let n = s.len();
     if threads <= 1 || n < 2 * PARALLEL_MIN_POINTS {
-        work(s);
+        work(s, at);
         return;
     }
     let left_threads = threads / 2;
     let mid = n * left_threads as usize / threads as usize;
     let (left, right) = s.split_at(mid);
     rayon::join(
-        || in_parts(left, left_threads, work),
-        || in_parts(right, threads - left_threads, work),
+        || in_parts(left, at, left_threads, work),
+        || in_parts(right, at + mid, threads - left_threads, work),
     );
 }
 
@@ -668,9 +773,9 @@ mod tests {
             let s = one_by_one.slices_mut();
             let slices = [s.x, s.y, s.vx, s.vy, s.rx, s.ry];
             if flush {
-                repair_block::<true>(slices, 0.01);
+                repair_block::<true>(slices, 0.01, None);
             } else {
-                repair_block::<false>(slices, 0.01);
+                repair_block::<false>(slices, 0.01, None);
             }
             assert_eq!(bits(&blocks), bits(&one_by_one), "flush {flush}");
             // Point 45 is pinned and near the origin: the flush takes its x to zero.

@@ -247,6 +247,24 @@ pub trait Stage: Any + Send {
         let _ = points;
         None
     }
+
+    /// Reports each of the stage's constraints strained beyond `factor` on the committed
+    /// state, for a world's health report: `report(constraint, ratio)` with the
+    /// constraint's index in the stage and its measure over its rest measure (a length
+    /// over its rest length, an area over its target), for every ratio above `factor` or
+    /// below `1 / factor` (`factor` > 1). A constraint whose rest measure is zero has no
+    /// ratio and is not reported. The default reports nothing: the stage has no notion of
+    /// strain.
+    fn strained(&self, points: &PointSlices<'_>, factor: f32, report: &mut dyn FnMut(usize, f32)) {
+        let _ = (points, factor, report);
+    }
+}
+
+/// Whether `ratio`, a measure over its rest measure, is beyond `factor` either way (above
+/// it, below its inverse, or not finite): the test of [`Stage::strained`].
+#[inline]
+pub fn beyond(ratio: f32, factor: f32) -> bool {
+    !(ratio <= factor && ratio * factor >= 1.0)
 }
 
 /// Checks that every index is below `point_count`, naming the first one that is not.

@@ -34,12 +34,14 @@
 #![deny(missing_docs)]
 
 pub mod error;
+pub mod health;
 pub mod scene;
 mod sleep;
 pub mod stats;
 pub mod world;
 
 pub use error::WorldError;
+pub use health::{Energy, EnergyBound, Health, HealthCheck, Strain};
 pub use stats::{StageStats, StepStats};
 pub use world::{
     DEFAULT_MAX_POINTS, FLUSH_EVERY, MAX_ITERATIONS, MAX_SUBSTEPS, MAX_THREADS, MIN_SUBSTEP,

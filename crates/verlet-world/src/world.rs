@@ -14,6 +14,7 @@ use verlet_core::{
 };
 
 use crate::error::WorldError;
+use crate::health::{Energy, Health, HealthCheck, Strain};
 use crate::sleep::{Islands, Run};
 use crate::stats::{StageStats, StepStats};
 
@@ -236,7 +237,7 @@ static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
 /// 1. predicts: integrates velocity and forces into displacements ([`integrate::predict`]);
 /// 2. begins the substep in every active stage ([`Stage::begin_substep`]);
 /// 3. runs `iterations` solver iterations, each calling every active stage's
-///    [`Stage::solve`] in [`Phase`](verlet_core::Phase) order (drive, constraints,
+///    [`Stage::solve`] in [`Phase`] order (drive, constraints,
 ///    contacts), registration order within a phase (a world with one active stage and no
 ///    tolerance hands that stage all of them in one [`Stage::solve_iterations`]);
 /// 4. commits positions and velocities ([`integrate::commit`]; on the last substep of
@@ -268,6 +269,10 @@ pub struct World {
     /// Whether a force was applied since the last step: without one every accumulated
     /// force is zero, and the step neither reads nor clears them.
     forced: bool,
+    /// Where the commits record the points they hold in place ([`integrate::Held`]).
+    held: integrate::Held,
+    /// The points the last step held in place, sorted: what [`World::health`] lists.
+    repaired: Vec<u32>,
     time: f64,
     profiling: bool,
     stats: StepStats,
@@ -309,6 +314,8 @@ impl World {
             last_h: 0.0,
             islands: Islands::default(),
             forced: false,
+            held: integrate::Held::default(),
+            repaired: Vec::new(),
             time: 0.0,
             profiling: false,
             stats: StepStats::default(),
@@ -854,6 +861,93 @@ impl World {
             .reduce(f32::max)
     }
 
+    /// The kinetic and gravitational potential energy of the free points now (see
+    /// [`Energy`]), summed in `f64`.
+    pub fn energy(&self) -> Energy {
+        let s = self.points.slices();
+        let g = self.config.gravity;
+        let mut e = Energy::default();
+        for i in 0..s.len() {
+            let w = s.inv_mass[i];
+            if w > 0.0 {
+                let m = 1.0 / w as f64;
+                let (vx, vy) = (s.vx[i] as f64, s.vy[i] as f64);
+                e.kinetic += 0.5 * m * (vx * vx + vy * vy);
+                e.potential -= m * (g.x as f64 * s.x[i] as f64 + g.y as f64 * s.y[i] as f64);
+            }
+        }
+        e
+    }
+
+    /// What is wrong with the world after its last step, with indices: points that are
+    /// not finite or that the step held in place, quarantined stages, constraints strained
+    /// beyond `check.strain`, and the energy against `check.energy`; also the fastest
+    /// point. A frozen world (points held in place every step) and an exploding one
+    /// (strained links, energy growing) say so here rather than only in counters. It reads
+    /// every point and constraint once, and allocates for what it reports.
+    ///
+    /// ```
+    /// use verlet_world::{HealthCheck, World, WorldConfig, scene::{self, RopeSpec}};
+    /// use verlet_constraints::{DistanceConstraints, Projection};
+    /// use verlet_core::math::vec2;
+    ///
+    /// let mut world = World::new(WorldConfig::default())?;
+    /// let links = world.add_stage(DistanceConstraints::new(Projection::Xpbd))?;
+    /// let rope = scene::rope(&mut world, links, &RopeSpec::new(vec2(0.0, 0.0), vec2(1.0, 0.0), 10))?;
+    /// world.step(1.0 / 60.0)?;
+    /// assert!(world.health(&HealthCheck::default()).is_healthy());
+    /// // A link told to be ten times shorter than it is.
+    /// world.edit_stage(links, |d, _| d.set_rest_length(rope.links.start, 0.01))?;
+    /// let health = world.health(&HealthCheck::default());
+    /// assert_eq!(health.strained[0].constraint, rope.links.start);
+    /// assert!(!health.is_healthy());
+    /// # Ok::<(), verlet_world::WorldError>(())
+    /// ```
+    pub fn health(&self, check: &HealthCheck) -> Health {
+        let s = self.points.slices();
+        let mut health = Health {
+            repaired: self.repaired.iter().map(|&i| i as usize).collect(),
+            energy: self.energy(),
+            ..Health::default()
+        };
+        for i in 0..s.len() {
+            let (x, y, vx, vy) = (s.x[i], s.y[i], s.vx[i], s.vy[i]);
+            if !(x.is_finite() && y.is_finite() && vx.is_finite() && vy.is_finite()) {
+                health.non_finite.push(i);
+                continue;
+            }
+            let speed = vx.hypot(vy);
+            if health.fastest.is_none_or(|(_, v)| speed > v) {
+                health.fastest = Some((i, speed));
+            }
+        }
+        for &i in &self.order {
+            let e = &self.stages[i as usize];
+            if e.quarantined {
+                health
+                    .quarantined
+                    .push((i as usize, e.stage.name().to_string()));
+                continue;
+            }
+            let strained = &mut health.strained;
+            e.stage
+                .strained(&s, check.strain, &mut |constraint, ratio| {
+                    strained.push(Strain {
+                        stage: i as usize,
+                        constraint,
+                        ratio,
+                    })
+                });
+        }
+        if let Some(bound) = check.energy {
+            let excess = health.energy.total() - (bound.reference + bound.allowance);
+            if excess > 0.0 || excess.is_nan() {
+                health.energy_excess = Some(excess);
+            }
+        }
+        health
+    }
+
     /// Whether [`World::step`] accepts `dt`: the error it would return, if any.
     pub fn check_time_step(&self, dt: f32) -> Result<(), WorldError> {
         let h = dt / self.config.substeps as f32;
@@ -1020,7 +1114,7 @@ impl World {
         } = plan.next;
         let (points, awake) = (&mut self.points, awake_runs(&self.islands));
         tally.clock.integrate(|| {
-            each_run(points, awake, |s| {
+            each_run(points, awake, |s, _| {
                 predict(s, h, h_prev, gravity, damping, threads);
                 0
             })
@@ -1095,9 +1189,12 @@ impl World {
         }
         let (h, next, threads) = (plan.ctx.dt, plan.next, plan.ctx.threads);
         let (points, awake) = (&mut self.points, awake_runs(&self.islands));
-        tally.repaired += tally
-            .clock
-            .integrate(|| each_run(points, awake, |s| commit_predict(s, h, next, threads)));
+        let held = &self.held;
+        tally.repaired += tally.clock.integrate(|| {
+            each_run(points, awake, |s, at| {
+                integrate::commit_recording(s, h, false, Some(next), threads, held, at)
+            })
+        });
     }
 
     /// Integration's second half over the awake points. Every [`FLUSH_EVERY`] steps the
@@ -1109,9 +1206,12 @@ impl World {
         let (h, threads) = (plan.ctx.dt, plan.ctx.threads);
         let flush = last && self.stats.steps.is_multiple_of(FLUSH_EVERY);
         let (points, awake) = (&mut self.points, awake_runs(&self.islands));
-        tally.repaired += tally
-            .clock
-            .integrate(|| each_run(points, awake, |s| commit(s, h, threads, flush)));
+        let held = &self.held;
+        tally.repaired += tally.clock.integrate(|| {
+            each_run(points, awake, |s, at| {
+                integrate::commit_recording(s, h, flush, None, threads, held, at)
+            })
+        });
     }
 
     /// Every active stage's [`Stage::end_substep`].
@@ -1132,6 +1232,15 @@ impl World {
     /// stats written.
     fn finish_step(&mut self, plan: &Plan, started: Option<Instant>, tally: Tally) {
         let dt = plan.ctx.frame_dt;
+        self.repaired.clear();
+        if tally.repaired > 0 {
+            // Rare: a step that held points. A point held in several substeps is listed once.
+            let held = self.held.indices();
+            held.sort_unstable();
+            held.dedup();
+            self.repaired.extend_from_slice(held);
+            held.clear();
+        }
         if std::mem::take(&mut self.forced) {
             self.points.clear_forces();
         }
@@ -1169,6 +1278,7 @@ impl World {
     /// The step of a sleeping world: the clock advances, nothing else.
     fn sleeping_step(&mut self, dt: f32) {
         self.time += dt as f64;
+        self.repaired.clear();
         for s in &mut self.stats.stages {
             s.active = false;
             s.time = Duration::ZERO;
@@ -1259,15 +1369,15 @@ fn awake_runs(islands: &Islands) -> Option<&[Run]> {
 }
 
 /// Calls `f` on the slices of each run of `awake` points in turn (of all of them for
-/// `None`), and sums what it returns.
+/// `None`), with the index of the run's first point, and sums what it returns.
 #[inline]
 fn each_run(
     points: &mut Points,
     awake: Option<&[Run]>,
-    mut f: impl FnMut(PointSlicesMut<'_>) -> usize,
+    mut f: impl FnMut(PointSlicesMut<'_>, usize) -> usize,
 ) -> usize {
     let Some(runs) = awake else {
-        return f(points.slices_mut());
+        return f(points.slices_mut(), 0);
     };
     // The runs are in order and disjoint: each is split off the rest in turn.
     let (mut rest, mut at) = (points.slices_mut(), 0usize);
@@ -1275,7 +1385,7 @@ fn each_run(
     for &(a, b) in runs {
         let (_, tail) = rest.split_at(a as usize - at);
         let (run, tail) = tail.split_at((b - a) as usize);
-        sum += f(run);
+        sum += f(run, a as usize);
         (rest, at) = (tail, b as usize);
     }
     sum
@@ -1297,42 +1407,6 @@ fn predict(
     }
     let _ = threads;
     integrate::predict(&mut points, h, h_prev, g, damping)
-}
-
-/// Integration's second half, across threads when the world has them.
-#[inline]
-fn commit(mut points: PointSlicesMut<'_>, h: f32, threads: u32, flush: bool) -> usize {
-    #[cfg(feature = "parallel")]
-    if threads > 1 {
-        return if flush {
-            integrate::commit_flush_parallel(&mut points, h, threads)
-        } else {
-            integrate::commit_parallel(&mut points, h, threads)
-        };
-    }
-    let _ = threads;
-    if flush {
-        integrate::commit_flush(&mut points, h)
-    } else {
-        integrate::commit(&mut points, h)
-    }
-}
-
-/// The commit of a substep of length `h` and the prediction of the `next` one, across
-/// threads when the world has them.
-#[inline]
-fn commit_predict(
-    mut points: PointSlicesMut<'_>,
-    h: f32,
-    next: integrate::NextSubstep,
-    threads: u32,
-) -> usize {
-    #[cfg(feature = "parallel")]
-    if threads > 1 {
-        return integrate::commit_predict_parallel(&mut points, h, next, threads);
-    }
-    let _ = threads;
-    integrate::commit_predict(&mut points, h, next)
 }
 
 /// A stage that runs this step: where its stats are, and where it is.
