@@ -7,6 +7,7 @@ mod accuracy;
 mod collide;
 mod constraints;
 mod degenerate;
+mod determinism;
 mod ik;
 mod integration;
 mod mesh;
