@@ -93,6 +93,9 @@ pub(crate) struct Touch {
     arrival: f32,
     /// The signed depth at the last iteration (m): > 0 penetrating, < 0 separated.
     last: f32,
+    /// Whether the point began the substep inside the surface (by more than
+    /// [`TOUCH_SLOP`]), as a point spawned in a collider or reached by a moving one does.
+    began_inside: bool,
     /// The normal correction applied so far this substep (m).
     pushed: f32,
     /// The tangential correction applied so far this substep (m, signed along
@@ -115,6 +118,7 @@ impl Touch {
             depth: 0.0,
             arrival: 0.0,
             last: f32::NEG_INFINITY,
+            began_inside: false,
             pushed: 0.0,
             rubbed: 0.0,
             was_sliding,
@@ -151,13 +155,17 @@ impl Touch {
     }
 
     /// Records one iteration's probe: normal `normal` (world), signed depth `depth` (m)
-    /// and relative normal speed `speed` (m/s, negative when approaching).
+    /// and the point's normal displacement relative to the surface since the substep
+    /// began, `along` (m, negative when approaching), in a substep of `1 / inv_dt` s.
     #[inline]
-    pub fn record(&mut self, normal: Vec2, depth: f32, speed: f32) {
+    pub fn record(&mut self, normal: Vec2, depth: f32, along: f32, inv_dt: f32) {
         self.last = depth;
         if depth > 0.0 {
             if self.depth == 0.0 {
-                self.arrival = speed;
+                self.arrival = along * inv_dt;
+                // Where the point began the substep, to first order: as deep, less what
+                // it has moved in since.
+                self.began_inside = depth + along > TOUCH_SLOP;
             }
             self.depth = self.depth.max(depth);
             self.normal = normal;
@@ -191,7 +199,11 @@ impl Touch {
         let i = self.point as usize;
         let vel = v.velocity(i);
         let vn = self.normal.dot(&(vel - surface));
-        if vn < target {
+        // A point that began the substep inside the surface was pushed out by the whole
+        // depth in one substep, which the commit turned into a normal speed of depth / h:
+        // a point spawned 0.3 m deep left at 144 m/s at 480 Hz. It keeps only the bounce
+        // of the speed it arrived with, so coming out adds no energy.
+        if vn < target || (self.began_inside && vn > target) {
             v.set_velocity(i, vel + self.normal * (target - vn));
         }
     }
@@ -441,14 +453,14 @@ mod tests {
     fn the_log_keeps_the_deepest_entry_of_each_pair() {
         let mut log = ContactLog::default();
         let mut a = Touch::new(3, 1, false);
-        a.record(vec2(0.0, 1.0), 0.01, -1.0);
+        a.record(vec2(0.0, 1.0), 0.01, -1.0, 1.0);
         let mut b = Touch::new(2, 1, false);
-        b.record(vec2(0.0, 1.0), 0.02, -1.0);
+        b.record(vec2(0.0, 1.0), 0.02, -1.0, 1.0);
         let mut c = Touch::new(3, 0, false);
-        c.record(vec2(0.0, 1.0), 0.05, -1.0);
+        c.record(vec2(0.0, 1.0), 0.05, -1.0, 1.0);
         log.begin_substep(0);
         log.end_substep(&[b, a], |t| t);
-        a.record(vec2(1.0, 0.0), 0.03, -1.0);
+        a.record(vec2(1.0, 0.0), 0.03, -1.0, 1.0);
         log.end_substep(&[Touch::new(1, 0, false), a, c], |t| t);
         let all: Vec<Contact> = log.all().copied().collect();
         let keys: Vec<_> = all.iter().map(|c| (c.point, c.collider)).collect();
@@ -463,8 +475,8 @@ mod tests {
         asleep.set(&Sleeping::new(&flags));
         log.set_sleeping(&asleep);
         let (mut d, mut e) = (Touch::new(4, 0, false), Touch::new(2, 1, false));
-        d.record(vec2(0.0, 1.0), 0.04, -1.0);
-        e.record(vec2(0.0, 1.0), 0.01, -1.0);
+        d.record(vec2(0.0, 1.0), 0.04, -1.0, 1.0);
+        e.record(vec2(0.0, 1.0), 0.01, -1.0, 1.0);
         log.begin_substep(0);
         log.end_substep(&[e, d], |t| t);
         let keys = |log: &ContactLog| log.all().map(|c| (c.point, c.collider)).collect::<Vec<_>>();

@@ -244,7 +244,7 @@ impl Stage for Planes {
             let d = points.displacement(i);
             let depth = points.radius(i) - plane.signed_distance(points.position(i));
             let n = plane.normal;
-            t.record(n, depth, n.dot(&d) * ctx.inv_dt);
+            t.record(n, depth, n.dot(&d), ctx.inv_dt);
             if depth > 0.0 {
                 points.translate(i, t.correction(n, depth, d, &self.materials[k]));
             }

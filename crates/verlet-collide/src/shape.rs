@@ -908,7 +908,7 @@ impl Stage for Colliders {
                 t.clear();
                 continue;
             };
-            t.record(rotation * n, depth, n.dot(&rel) * ctx.inv_dt);
+            t.record(rotation * n, depth, n.dot(&rel), ctx.inv_dt);
             if depth > 0.0 {
                 let material = &self.colliders[part.collider as usize].material;
                 points.translate(i, rotation * t.correction(n, depth, rel, material));
