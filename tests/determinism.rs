@@ -32,7 +32,9 @@ fn mixed_scene(threads: u32) -> (World, StageHandle<IkChains>, usize) {
     let mut w = World::new(WorldConfig::default()).unwrap();
     w.set_threads(threads).unwrap();
     let layers = Layers::add(&mut w, Projection::Xpbd).unwrap();
-    layers.add_ground(&mut w, -3.0, Material::default()).unwrap();
+    layers
+        .add_ground(&mut w, -3.0, Material::default())
+        .unwrap();
     let mut colliders = Colliders::new();
     let ball = Isometry2::translation(9.5, 2.5);
     colliders.add(Collider::new(SharedShape::ball(0.6), ball).unwrap());
@@ -70,7 +72,8 @@ fn run(threads: u32, frames: u32) -> u64 {
     for frame in 0..frames {
         let a = frame as f32 * 0.05;
         let target = vec2(-16.0 + 1.2 * a.cos(), -2.5 + 1.2 * a.sin().abs());
-        w.edit_stage(chains, |c, _| c.set_target(arm, target)).unwrap();
+        w.edit_stage(chains, |c, _| c.set_target(arm, target))
+            .unwrap();
         w.step(1.0 / 60.0).unwrap();
     }
     hash(&w)

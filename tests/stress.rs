@@ -6,6 +6,9 @@
 //! `cargo test --release --test tests stress -- --ignored`.
 
 use verlet::CoreError;
+use verlet::collide::parry::na::DVector;
+use verlet::collide::parry::shape::SharedShape;
+use verlet::math::Isometry2;
 use verlet::prelude::*;
 use verlet::world::{DEFAULT_MAX_POINTS, HealthCheck};
 
@@ -362,4 +365,514 @@ fn health_shows_a_violated_start_exploding_and_the_same_start_relaxed() {
         "{exploding}"
     );
     assert!(exploding.fastest.unwrap().1 > 5.0 * calm.fastest.unwrap().1);
+}
+
+// ----- the scenes of the examples, at every frame rate ---------------------------------
+
+/// What moves a scene's targets for frame `f` (IK scenes).
+type Drive = Box<dyn FnMut(&mut World, u32)>;
+
+/// A scene under stress, and how to drive it each frame.
+struct Scene {
+    name: &'static str,
+    world: World,
+    /// `None` leaves the scene to the physics.
+    drive: Option<Drive>,
+}
+
+/// The worst of what a run saw.
+#[derive(Debug, Default, Clone, Copy)]
+struct Worst {
+    /// The fastest point, m/s.
+    speed: f32,
+    /// The worst link length error at a frame's end, in m (the distance stage's error).
+    stretch: f32,
+    /// The most the energy rose above its start (J), in scenes without drives.
+    energy_gain: f64,
+    /// The deepest penetration a contact stage reported (m).
+    penetration: f32,
+}
+
+/// The circling target of the demo's arm, about `root`.
+fn circling(chains: StageHandle<IkChains>, chain: usize, root: Vec2, dt: f32) -> Drive {
+    Box::new(move |w, f| {
+        let t = f as f32 * dt;
+        let target = root + vec2((1.5 * t).cos(), (1.5 * t).sin().abs()) * 0.9;
+        w.edit_stage(chains, |c, _| c.set_target(chain, target))
+            .unwrap();
+    })
+}
+
+/// The scenes of `examples/` (rope, blob, curtain, demo, reach, creature, terrain), built
+/// from the same builders at the same sizes, to be stepped at frames of `dt`.
+fn example_scenes(dt: f32) -> Vec<Scene> {
+    let world = |damping| {
+        let mut w = World::new(WorldConfig {
+            damping,
+            ..Default::default()
+        })
+        .unwrap();
+        w.set_profiling(true);
+        let layers = Layers::add(&mut w, Projection::Xpbd).unwrap();
+        layers
+            .add_ground(&mut w, 0.0, Material::new(0.2).unwrap())
+            .unwrap();
+        (w, layers)
+    };
+    let mut scenes = Vec::new();
+
+    let (mut w, l) = world(Damping::NONE);
+    let rope = RopeSpec {
+        end_mass: Some(1.0),
+        ..RopeSpec::new(vec2(0.0, 3.0), vec2(2.0, 3.0), 40)
+    };
+    scene::rope(&mut w, l.links, &rope).unwrap();
+    scenes.push(Scene {
+        name: "rope",
+        world: w,
+        drive: None,
+    });
+
+    let (mut w, l) = world(Damping::NONE);
+    let blob = BlobSpec {
+        point_radius: 0.02,
+        ..BlobSpec::new(vec2(0.0, 1.5), 0.5, 32)
+    };
+    scene::blob(&mut w, l.links, l.areas, &blob).unwrap();
+    scenes.push(Scene {
+        name: "blob",
+        world: w,
+        drive: None,
+    });
+
+    let (mut w, l) = world(Damping::NONE);
+    let curtain = ClothSpec {
+        shear: true,
+        ..ClothSpec::new(vec2(-1.0, 3.0), 32, 32)
+    };
+    scene::cloth(&mut w, l.links, &curtain).unwrap();
+    scenes.push(Scene {
+        name: "curtain",
+        world: w,
+        drive: None,
+    });
+
+    let (mut w, l) = world(Damping::SEED);
+    let rope = RopeSpec {
+        radius: 0.02,
+        ..RopeSpec::new(vec2(-2.0, 2.5), vec2(-0.4, 2.5), 24)
+    };
+    scene::rope(&mut w, l.links, &rope).unwrap();
+    for (c, r, n) in [(vec2(0.3, 1.5), 0.3, 28), (vec2(1.0, 2.6), 0.25, 24)] {
+        let blob = BlobSpec {
+            point_radius: 0.02,
+            ..BlobSpec::new(c, r, n)
+        };
+        scene::blob(&mut w, l.links, l.areas, &blob).unwrap();
+    }
+    let root = vec2(2.5, 0.8);
+    let arm = scene::arm(&mut w, l.links, l.chains, &ArmSpec::new(root, 6, 0.2)).unwrap();
+    let drive = circling(l.chains, arm.chain, root, dt);
+    scenes.push(Scene {
+        name: "demo",
+        world: w,
+        drive: Some(drive),
+    });
+
+    let (mut w, l) = world(Damping::NONE);
+    let root = vec2(0.0, 1.0);
+    let arm = scene::arm(&mut w, l.links, l.chains, &ArmSpec::new(root, 8, 0.25)).unwrap();
+    let drive = circling(l.chains, arm.chain, root, dt);
+    scenes.push(Scene {
+        name: "reach",
+        world: w,
+        drive: Some(drive),
+    });
+
+    // A creature: a blob with two arms growing from its skin, turning with it.
+    let (mut w, l) = world(Damping::SEED);
+    let body = BlobSpec {
+        point_radius: 0.02,
+        ..BlobSpec::new(vec2(0.0, 0.8), 0.4, 24)
+    };
+    let body = scene::blob(&mut w, l.links, l.areas, &body).unwrap();
+    let mut arms = Vec::new();
+    for (root, frame) in [
+        (body.points.start + 3, body.points.start),
+        (body.points.start + 9, body.points.start + 12),
+    ] {
+        let (r, f) = (
+            w.points().position(root).unwrap(),
+            w.points().position(frame).unwrap(),
+        );
+        let out = (r - f).normalize();
+        let pts: Vec<Point> = (1..=4)
+            .map(|k| Point::new(r + out * (0.15 * k as f32)).with_mass(0.02))
+            .collect();
+        let limb = w.add_points(&pts).unwrap();
+        let chain: Vec<usize> = std::iter::once(root).chain(limb).collect();
+        let pairs: Vec<_> = chain
+            .windows(2)
+            .map(|p| (p[0], p[1], Link::rigid()))
+            .collect();
+        w.edit_stage(l.links, |d, p| d.add_all(p, pairs)).unwrap();
+        let spec = ChainSpec {
+            root_frame: RootFrame::Point(frame),
+            ..ChainSpec::new(r + out * 0.6)
+        };
+        arms.push(
+            w.edit_stage(l.chains, |c, p| c.add_chain(p, chain, &spec))
+                .unwrap(),
+        );
+    }
+    let chains = l.chains;
+    let drive: Drive = Box::new(move |w, f| {
+        let t = f as f32 * dt;
+        for (k, &arm) in arms.iter().enumerate() {
+            let side = if k == 0 { 1.0 } else { -1.0 };
+            let target = vec2(side * (0.8 + 0.3 * t.sin()), 0.9 + 0.4 * (1.3 * t).cos());
+            w.edit_stage(chains, |c, _| c.set_target(arm, target))
+                .unwrap();
+        }
+    });
+    scenes.push(Scene {
+        name: "creature",
+        world: w,
+        drive: Some(drive),
+    });
+
+    // Terrain: blobs and a block on a heightfield, a ball and a slope.
+    let (mut w, l) = world(Damping::SEED);
+    let heights = (0..=40).map(|k| 0.5 * (k as f32 * 0.4).sin());
+    let mut level = Colliders::new();
+    level.add(
+        Collider::new(
+            SharedShape::heightfield(DVector::from_iterator(41, heights), vec2(20.0, 1.0)),
+            Isometry2::translation(0.0, 0.5),
+        )
+        .unwrap(),
+    );
+    level.add(Collider::new(SharedShape::ball(0.5), Isometry2::translation(-3.0, 1.5)).unwrap());
+    w.add_stage(level).unwrap();
+    for k in 0..3 {
+        let blob = BlobSpec {
+            point_radius: 0.02,
+            ..BlobSpec::new(vec2(-4.0 + 2.5 * k as f32, 3.0), 0.35, 24)
+        };
+        scene::blob(&mut w, l.links, l.areas, &blob).unwrap();
+    }
+    let block = BlockSpec {
+        point_radius: 0.02,
+        ..BlockSpec::new(vec2(4.0, 2.5), 4, 3)
+    };
+    scene::block(&mut w, l.links, &block).unwrap();
+    scenes.push(Scene {
+        name: "terrain",
+        world: w,
+        drive: None,
+    });
+    scenes
+}
+
+/// Steps `scene` for `frames` frames of `dt` and returns the worst it saw, asserting on
+/// the way that nothing is ever non-finite or held, and that a scene without drives never
+/// gains more energy than lifting its mass by 1 mm.
+fn soak(scene: &mut Scene, frames: u32, dt: f32) -> Worst {
+    let w = &mut scene.world;
+    let start = w.energy().total();
+    let mass = w.points().total_mass();
+    let allowance = mass * 9.81 * 1e-3;
+    let mut worst = Worst::default();
+    for f in 0..frames {
+        if let Some(drive) = &mut scene.drive {
+            drive(w, f);
+        }
+        w.step(dt).unwrap();
+        let health = w.health(&HealthCheck::default());
+        let case = format!("{} at dt {dt} frame {f}", scene.name);
+        assert!(
+            health.non_finite.is_empty() && health.repaired.is_empty(),
+            "{case}: {health}"
+        );
+        worst.speed = worst.speed.max(health.fastest.map_or(0.0, |(_, v)| v));
+        for s in w
+            .stats()
+            .stages
+            .iter()
+            .filter(|s| s.phase == Phase::Contact)
+        {
+            worst.penetration = worst.penetration.max(s.max_error.unwrap_or(0.0));
+        }
+        if let Some(links) = w.stats().stage("distance") {
+            worst.stretch = worst.stretch.max(links.max_error.unwrap_or(0.0));
+        }
+        if scene.drive.is_none() {
+            let gain = w.energy().total() - start;
+            worst.energy_gain = worst.energy_gain.max(gain);
+            assert!(
+                gain <= allowance,
+                "{case}: energy up {gain} J (allowed {allowance})"
+            );
+        }
+    }
+    worst
+}
+
+/// Runs every example scene at frames of `dt`, prints the worst of each, and asserts the
+/// bounds every scene must keep.
+fn soak_all(frames: u32, dt: f32, max_speed: f32) {
+    for mut scene in example_scenes(dt) {
+        let worst = soak(&mut scene, frames, dt);
+        eprintln!("{:>9} dt {dt:<6} {frames} frames: {worst:?}", scene.name);
+        assert!(worst.speed < max_speed, "{}: {worst:?}", scene.name);
+    }
+}
+
+#[test]
+fn every_example_scene_at_60_hz_and_at_frames_of_a_tenth_of_a_second_stays_sane() {
+    soak_all(600, 1.0 / 60.0, 30.0);
+    soak_all(200, 0.1, 60.0);
+}
+
+#[test]
+#[ignore = "a soak of 10^5 steps of every example scene: cargo test --release --test tests stress -- --ignored"]
+fn every_example_scene_soaks_for_100_000_steps() {
+    soak_all(100_000, 1.0 / 60.0, 30.0);
+    soak_all(100_000, 0.1, 60.0);
+}
+
+// ----- extremes of settings, masses, geometry and scale --------------------------------
+
+/// The worst link error of `links` over its rest length, as a fraction.
+fn worst_strain(w: &World, links: StageHandle<DistanceConstraints>) -> f32 {
+    let d = w.stage(links).unwrap();
+    (0..d.len())
+        .map(|k| (d.length(w.points(), k).unwrap() / d.rest_length(k).unwrap() - 1.0).abs())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn rigid_constraints_at_a_thousand_iterations_hold_without_gaining_energy() {
+    for solver in [
+        LinkSolver::GaussSeidel,
+        LinkSolver::Mesh,
+        LinkSolver::Coloured,
+    ] {
+        let (mut w, links) = linked(WorldConfig {
+            substeps: 4,
+            iterations: 1024,
+            ..Default::default()
+        });
+        w.edit_stage(links, |d, _| d.set_solver(solver)).unwrap();
+        let spec = ClothSpec {
+            shear: true,
+            ..ClothSpec::new(vec2(0.0, 0.0), 12, 12)
+        };
+        let cloth = scene::cloth(&mut w, links, &spec).unwrap();
+        // Swung sideways from the start, so the links carry load and change direction.
+        for i in cloth.points.clone() {
+            w.set_velocity(i, vec2(1.0, 0.0)).unwrap();
+        }
+        let start = w.energy().total();
+        for _ in 0..60 {
+            w.step(1.0 / 60.0).unwrap();
+            assert!(
+                w.energy().total() <= start + 1e-4,
+                "{solver:?}: energy rose"
+            );
+        }
+        let strain = worst_strain(&w, links);
+        assert!(strain < 1e-4, "{solver:?}: strain {strain}");
+    }
+}
+
+#[test]
+fn chains_holding_a_thousand_and_a_hundred_thousand_times_their_mass_stay_finite() {
+    for ratio in [1e3f32, 1e5] {
+        for solver in [LinkSolver::Auto, LinkSolver::GaussSeidel, LinkSolver::Mesh] {
+            let (mut w, links) = linked(WorldConfig::default());
+            w.edit_stage(links, |d, _| d.set_solver(solver)).unwrap();
+            let spec = RopeSpec {
+                end_mass: Some(0.1 * ratio),
+                ..RopeSpec::new(vec2(0.0, 0.0), vec2(2.0, 0.0), 20)
+            };
+            scene::rope(&mut w, links, &spec).unwrap();
+            for _ in 0..300 {
+                w.step(1.0 / 60.0).unwrap();
+            }
+            let health = w.health(&HealthCheck {
+                strain: 100.0,
+                ..HealthCheck::default()
+            });
+            let case = format!("1:{ratio} on {solver:?}");
+            assert!(health.is_healthy(), "{case}: {health}");
+            let strain = worst_strain(&w, links);
+            // The exact solver holds any ratio; the iterative ones stretch, boundedly.
+            if solver == LinkSolver::Auto {
+                assert!(strain < 1e-3, "{case}: strain {strain}");
+            }
+            eprintln!("{case}: strain {strain:.3e}");
+        }
+    }
+}
+
+#[test]
+fn a_world_with_every_point_pinned_stays_exactly_where_it_is() {
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let layers = Layers::add(&mut w, Projection::Xpbd).unwrap();
+    layers.add_ground(&mut w, 0.5, Material::default()).unwrap();
+    let cloth = scene::cloth(&mut w, layers.links, &ClothSpec::new(vec2(0.0, 2.0), 6, 6)).unwrap();
+    let blob = scene::blob(
+        &mut w,
+        layers.links,
+        layers.areas,
+        &BlobSpec::new(vec2(3.0, 0.0), 0.5, 12),
+    )
+    .unwrap();
+    let arm = scene::arm(
+        &mut w,
+        layers.links,
+        layers.chains,
+        &ArmSpec {
+            target: vec2(-1.0, 1.0),
+            ..ArmSpec::new(vec2(-2.0, 0.0), 3, 0.4)
+        },
+    )
+    .unwrap();
+    let every = cloth.points.start..arm.points.end;
+    assert_eq!(every.len(), w.points().len());
+    // A blob pinned below the ground, and links and area a little off: nothing can move.
+    for i in every.clone() {
+        w.set_mass(i, Mass::Pinned).unwrap();
+    }
+    w.edit_stage(layers.links, |d, _| {
+        d.set_rest_length(blob.links.start, 1.0)
+    })
+    .unwrap();
+    let before: Vec<Vec2> = w.points().positions().collect();
+    for _ in 0..120 {
+        w.step(1.0 / 60.0).unwrap();
+    }
+    assert_eq!(w.points().positions().collect::<Vec<_>>(), before);
+    assert!(
+        every
+            .clone()
+            .all(|i| w.points().velocity(i) == Some(vec2(0.0, 0.0)))
+    );
+    assert!(
+        w.health(&HealthCheck {
+            strain: 1e6,
+            ..HealthCheck::default()
+        })
+        .is_healthy()
+    );
+}
+
+#[test]
+fn points_spawned_inside_colliders_come_out_without_being_flung() {
+    // A grid of points spawned inside a ball and below the ground, at rest.
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    w.set_profiling(true);
+    let planes = w.add_stage(Planes::new()).unwrap();
+    w.edit_stage(planes, |p, _| {
+        Ok::<_, WorldError>(p.add(Plane::ground(0.0)?, Material::default()))
+    })
+    .unwrap();
+    let mut level = Colliders::new();
+    level.add(Collider::new(SharedShape::ball(0.5), Isometry2::translation(2.0, 1.0)).unwrap());
+    let colliders = w.add_stage(level).unwrap();
+    let inside_ball = (0..25).map(|k| vec2(1.8 + 0.1 * (k % 5) as f32, 0.8 + 0.1 * (k / 5) as f32));
+    let under_ground = (0..25).map(|k| vec2(-1.0 + 0.1 * k as f32, -0.3 + 0.01 * k as f32));
+    let pts: Vec<Point> = inside_ball
+        .chain(under_ground)
+        .map(|p| Point::new(p).with_radius(0.02))
+        .collect();
+    w.add_points(&pts).unwrap();
+    let mut fastest = 0.0f32;
+    for _ in 0..60 {
+        w.step(1.0 / 60.0).unwrap();
+        fastest = fastest.max(w.health(&HealthCheck::default()).fastest.unwrap().1);
+    }
+    let stats = w.stats();
+    let deepest = [planes.index(), colliders.index()]
+        .iter()
+        .map(|&k| stats.stages[k].max_error.unwrap())
+        .fold(0.0f32, f32::max);
+    assert!(deepest < 1e-4, "still {deepest} m inside after 1 s");
+    // Pushed out up to 0.3 m in a substep of 1/480 s, which as velocity was 202 m/s; now
+    // a point that began a substep inside keeps only the bounce of the speed it arrived
+    // with, so none moves faster than a fall from the top of the ball to the ground.
+    let fall = (2.0f32 * 9.81 * 1.5).sqrt();
+    assert!(
+        fastest < fall,
+        "flung out at {fastest} m/s (a fall is {fall})"
+    );
+    eprintln!("spawned inside: fastest {fastest} m/s, deepest after 1 s {deepest} m");
+}
+
+#[test]
+fn scenes_at_ten_kilometres_and_at_a_millimetre_keep_their_shape() {
+    // The same scene scaled by 10^4 and 10^-3, stepped in frames of the same fraction of
+    // its own time scale (time goes as the square root of length under the same gravity,
+    // and the skin's compliance, in m/N, as length): in exact arithmetic every run is the
+    // scene at 1 m, so what differs is f32 rounding at each scale. The millimetre scene is
+    // also stepped at plain 60 Hz, where each substep's fall (g h^2 = 43 um) is a third of
+    // a link: coarse for it, but it must stay finite and bounded.
+    for (scale, frame_rate) in [
+        (1e4f32, None),
+        (1.0, None),
+        (1e-3, None),
+        (1e-3, Some(60.0)),
+    ] {
+        let case = format!("scale {scale} at {frame_rate:?} Hz");
+        let mut w = World::new(WorldConfig::default()).unwrap();
+        let layers = Layers::add(&mut w, Projection::Xpbd).unwrap();
+        layers.add_ground(&mut w, 0.0, Material::default()).unwrap();
+        let rope = RopeSpec::new(vec2(0.0, 3.0) * scale, vec2(2.0, 3.0) * scale, 20);
+        scene::rope(&mut w, layers.links, &rope).unwrap();
+        let blob = BlobSpec {
+            link: Link::rigid().with_compliance(1e-4 * scale),
+            ..BlobSpec::new(vec2(4.0, 1.0) * scale, 0.5 * scale, 24)
+        };
+        let blob = scene::blob(&mut w, layers.links, layers.areas, &blob).unwrap();
+        let cloth = ClothSpec {
+            spacing: 0.05 * scale,
+            ..ClothSpec::new(vec2(-3.0, 3.0) * scale, 10, 10)
+        };
+        scene::cloth(&mut w, layers.links, &cloth).unwrap();
+        let start = w.energy().total();
+        let dt = frame_rate.map_or(scale.sqrt() / 60.0, |hz| 1.0 / hz);
+        // Four seconds of the scene at 1 m: long enough to land and settle.
+        let frames = (4.0 * scale.sqrt() / dt) as u32;
+        for _ in 0..frames {
+            w.step(dt).unwrap();
+        }
+        let gain = w.energy().total() - start;
+        assert!(gain <= 0.0, "{case}: energy up {gain} J");
+        let strain = if frame_rate.is_some() { 3.0 } else { 1.05 };
+        let health = w.health(&HealthCheck {
+            strain,
+            ..HealthCheck::default()
+        });
+        assert!(health.is_healthy(), "{case}: {health}");
+        if frame_rate.is_some() {
+            continue;
+        }
+        let areas = w.stage(layers.areas).unwrap();
+        let area =
+            areas.area(w.points(), blob.area).unwrap() / areas.target_area(blob.area).unwrap();
+        assert!(
+            (area - 1.0).abs() < 1e-3,
+            "{case}: the blob's area is {area} of its target"
+        );
+        let lowest = w
+            .points()
+            .positions()
+            .map(|p| p.y)
+            .fold(f32::INFINITY, f32::min);
+        assert!(
+            lowest > -1e-3 * scale,
+            "{case}: a point {lowest} m under the ground"
+        );
+    }
 }
