@@ -351,6 +351,57 @@ fn shoelace(poly: &[u32], s: &PointSlices<'_>) -> f32 {
     0.5 * twice
 }
 
+/// How far below its own size the curvature term of a step must stay for the linear step
+/// to stand: a bound on the fraction of the violation the linear step leaves (see [`step`]).
+const CURVED: f32 = 1e-4;
+
+/// The multiplier step of one area projection: `rhs` is `c + alpha lambda`, `d` the
+/// denominator `sum w |grad|^2 + alpha`, `heaviest` the largest inverse mass of the
+/// polygon, and `curve()` the area's curvature along the correction.
+///
+/// The shoelace is a quadratic form, so moving every point by `dl` times its correction
+/// changes the area by exactly `dl sum w |grad|^2 + dl^2 curve`: the step that meets the
+/// target as far as compliance lets it is the root nearest zero of
+/// `curve dl^2 + d dl + rhs = 0`. The linear step `-rhs / d` drops the square, and
+/// overshoots once the polygon is far from its target; overshooting by more than the
+/// violation made the error grow (a clockwise triangle of 0.7 m^2 asked for 3.1 went from
+/// 3.8 m^2 off to 6.8; `tests/properties.rs` found it). Since `|curve| <= heaviest
+/// sum w |grad|^2 / 2`, the linear step leaves at most `heaviest |rhs| / (2 d)` of the
+/// violation: below [`CURVED`] it is taken as it is (every polygon near its target, with
+/// the bits of the linear step), and only beyond it is the curvature measured, in a second
+/// pass. Without a real root, the step that brings the error lowest is taken.
+#[inline]
+fn step(rhs: f32, d: f32, heaviest: f32, curve: impl FnOnce() -> f32) -> f32 {
+    if heaviest * rhs.abs() <= CURVED * 2.0 * d {
+        return -rhs / d;
+    }
+    let curve = curve();
+    let disc = d * d - 4.0 * curve * rhs;
+    if disc >= 0.0 {
+        -2.0 * rhs / (d + disc.sqrt())
+    } else {
+        -d / (2.0 * curve)
+    }
+}
+
+/// Twice the shoelace of the points' weighted corrections before the update's factor of
+/// 1/2: `w_q` times a quarter turn of each chord, at the start of the substep when
+/// `along_start`, else now.
+fn curve(chords: &[(Vec2, Vec2)], weights: &[f32], along_start: bool) -> f32 {
+    let d = |q: usize| {
+        let (now, start) = chords[q];
+        let g = if along_start { start } else { now };
+        Vec2::new(g.y, -g.x) * weights[q]
+    };
+    let m = chords.len();
+    (0..m)
+        .map(|q| {
+            let (a, b) = (d(q), d(if q + 1 == m { 0 } else { q + 1 }));
+            a.x * b.y - a.y * b.x
+        })
+        .sum()
+}
+
 impl Stage for AreaConstraints {
     fn name(&self) -> &str {
         "area"
@@ -426,6 +477,7 @@ impl Stage for AreaConstraints {
             // PBD and XPBD; sum w grad . grad0 for SHAKE, which falls back to the current
             // gradient when the two disagree (a violent substep).
             let (mut twice, mut square, mut mixed) = (0.0f32, 0.0f32, 0.0f32);
+            let mut heaviest = 0.0f32;
             let mut prev = rel[m - 1];
             for q in 0..m {
                 let (cur, next) = (rel[q], rel[if q + 1 == m { 0 } else { q + 1 }]);
@@ -444,6 +496,7 @@ impl Stage for AreaConstraints {
                 let w = weights[q];
                 square += w * 0.25 * now.norm_squared();
                 mixed += w * 0.25 * now.dot(&start);
+                heaviest = heaviest.max(w);
                 prev = cur;
             }
             // Pressure acts on the enclosed area whatever the winding: a polygon turned
@@ -463,7 +516,12 @@ impl Stage for AreaConstraints {
             if !usable {
                 continue;
             }
-            let dl = scale * (-c - alpha * self.lambda[k]) / d;
+            let rhs = c + alpha * self.lambda[k];
+            let dl = scale
+                * step(rhs, d, heaviest, || {
+                    let curve = curve(&self.chords[..m], &self.weights[..m], along_start);
+                    sign * 0.125 * curve
+                });
             if !dl.is_finite() {
                 continue;
             }
