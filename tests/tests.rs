@@ -12,6 +12,7 @@ mod ik;
 mod integration;
 mod mesh;
 mod parallel;
+mod properties;
 mod sleep;
 mod stress;
 mod world;
