@@ -888,3 +888,62 @@ fn scenes_at_ten_kilometres_and_at_a_millimetre_keep_their_shape() {
         );
     }
 }
+
+#[test]
+fn collapsed_inverted_and_self_intersecting_polygons_recover_their_area() {
+    // Weightless and damped, each starting polygon is pulled to its target size: a ring
+    // of 16 collapsed onto a segment, the same ring listed clockwise (inside out), a
+    // bow-tie whose shoelace area is 0, and a ring whose points are listed in a scrambled
+    // order (a star that crosses itself).
+    let ring = |k: usize| {
+        let a = std::f32::consts::TAU * k as f32 / 16.0;
+        vec2(a.cos(), a.sin())
+    };
+    let shapes: [(&str, Vec<Vec2>); 4] = [
+        (
+            "collapsed",
+            (0..16).map(|k| vec2(ring(k).x, 1e-3 * ring(k).y)).collect(),
+        ),
+        ("inverted", (0..16).rev().map(ring).collect()),
+        (
+            "bow-tie",
+            vec![
+                vec2(0.0, 0.0),
+                vec2(1.0, 1.0),
+                vec2(1.0, 0.0),
+                vec2(0.0, 1.0),
+            ],
+        ),
+        ("star", (0..16).map(|k| ring((k * 5) % 16)).collect()),
+    ];
+    for (name, corners) in shapes {
+        let mut w = World::new(WorldConfig {
+            gravity: Vec2::zeros(),
+            damping: Damping::from_rate(5.0).unwrap(),
+            ..Default::default()
+        })
+        .unwrap();
+        let pts: Vec<Point> = corners.iter().map(|&c| Point::new(c)).collect();
+        let poly = w.add_points(&pts).unwrap();
+        let areas = w.add_stage(AreaConstraints::new(Projection::Xpbd)).unwrap();
+        let target = 2.0;
+        w.edit_stage(areas, |a, p| {
+            a.add(p, poly, Area::incompressible().with_target(target))
+        })
+        .unwrap();
+        for _ in 0..300 {
+            w.step(1.0 / 60.0).unwrap();
+        }
+        let health = w.health(&HealthCheck::default());
+        assert!(
+            health.non_finite.is_empty() && health.repaired.is_empty(),
+            "{name}: {health}"
+        );
+        let area = w.stage(areas).unwrap().area(w.points(), 0).unwrap().abs();
+        eprintln!("{name}: area {area} of {target}");
+        assert!(
+            (area / target - 1.0).abs() < 1e-3,
+            "{name}: area {area} of {target}"
+        );
+    }
+}
