@@ -351,8 +351,8 @@ impl IkChains {
         &self.indices[self.start[k] as usize..self.start[k + 1] as usize]
     }
 
-    /// Records for the world that chain `k` changed: its couplings too when `couples`.
-    /// Records an edit of chain `k`, which also lets go of the pose it held.
+    /// Records for the world that chain `k` changed: its couplings too when `couples`. An
+    /// edit also lets go of the pose the chain held.
     fn note(&mut self, k: usize, couples: bool) {
         self.holding[k] = false;
         let mut edits = std::mem::take(&mut self.edits);

@@ -733,7 +733,9 @@ impl World {
     /// a 6 x 6 block (`scene::block`) asked to grow by 30 % relaxes to within 2e-6 m of
     /// every rest length in 20 rounds, but asked to grow by 50 % it folds and keeps links
     /// 0.12 m off, where 20 steps of 1/60 s without gravity get it to 3e-5 m. Every body
-    /// wakes. The world's clock does not advance; the stats are not touched.
+    /// wakes. The world's clock does not advance; the stats are not touched; the contact
+    /// stages' logs start over, so their contact queries report nothing until the next
+    /// step.
     ///
     /// Rejected, with nothing changed: `rounds` outside 1..=[`MAX_ITERATIONS`], or no
     /// memory for a copy of the velocities (it allocates two floats a point).
@@ -827,10 +829,9 @@ impl World {
             }
             let s = self.points.slices_mut();
             for i in 0..n {
-                let (dx, dy) = (s.vx[i], s.vy[i]);
-                if dx.is_finite() && dy.is_finite() {
-                    s.x[i] += dx;
-                    s.y[i] += dy;
+                let (x, y) = (s.x[i] + s.vx[i], s.y[i] + s.vy[i]);
+                if x.is_finite() && y.is_finite() {
+                    (s.x[i], s.y[i]) = (x, y);
                 } else {
                     repaired += 1;
                 }
