@@ -316,6 +316,7 @@ type Log<'a> = (&'a Held, usize);
 /// the bits of that call, which also records in `held` each point it holds in place,
 /// numbered from `base` (the index of the slices' first point in the storage they were
 /// cut from).
+#[inline]
 pub fn commit_recording(
     s: PointSlicesMut<'_>,
     h: f32,
