@@ -353,7 +353,11 @@ fn shoelace(poly: &[u32], s: &PointSlices<'_>) -> f32 {
 
 /// How far below its own size the curvature term of a step must stay for the linear step
 /// to stand: a bound on the fraction of the violation the linear step leaves (see [`step`]).
-const CURVED: f32 = 1e-4;
+/// At 1e-4 the 100 blobs of `cargo bench --bench step` took the second pass so often that a
+/// frame cost 17-21 % more; at 1e-2 it costs 2 % more at 8 x 2 and 6.5 % at 1 x 7, and a
+/// round polygon's true leftover is about a tenth of the bound (the bound counts the
+/// corrections' shoelace at its largest; a regular `n`-gon's is `pi / n` of that).
+const CURVED: f32 = 1e-2;
 
 /// The multiplier step of one area projection: `rhs` is `c + alpha lambda`, `d` the
 /// denominator `sum w |grad|^2 + alpha`, `heaviest` the largest inverse mass of the
@@ -368,8 +372,9 @@ const CURVED: f32 = 1e-4;
 /// 3.8 m^2 off to 6.8; `tests/properties.rs` found it). Since `|curve| <= heaviest
 /// sum w |grad|^2 / 2`, the linear step leaves at most `heaviest |rhs| / (2 d)` of the
 /// violation: below [`CURVED`] it is taken as it is (every polygon near its target, with
-/// the bits of the linear step), and only beyond it is the curvature measured, in a second
-/// pass. Without a real root, the step that brings the error lowest is taken.
+/// the bits of the linear step, as every polygon of `tests/determinism.rs` is), and only
+/// beyond it is the curvature measured, in a second pass. Without a real root, the step
+/// that brings the error lowest is taken.
 #[inline]
 fn step(rhs: f32, d: f32, heaviest: f32, curve: impl FnOnce() -> f32) -> f32 {
     if heaviest * rhs.abs() <= CURVED * 2.0 * d {
