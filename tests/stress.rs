@@ -36,9 +36,9 @@ fn requests_past_the_point_limit_are_refused_before_anything_is_allocated() {
     .unwrap();
     let (points, count) = (w.points().len(), w.stage(links).unwrap().len());
 
-    // 10^10 points: more than a u32 index names, let alone the default limit. This
-    // aborted the process ("memory allocation of 11468800000 bytes failed") before there
-    // was a limit.
+    // 10^10 points: more than a u32 index names, let alone the default limit. Before
+    // there was a limit this ended the process: an abort ("memory allocation of
+    // 11468800000 bytes failed"), or the kernel's out-of-memory kill.
     let huge = ClothSpec::new(vec2(0.0, 0.0), 100_000, 100_000);
     let e = scene::cloth(&mut w, links, &huge).unwrap_err();
     assert!(limit_exceeded(&e), "{e}");
