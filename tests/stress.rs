@@ -10,6 +10,7 @@ use verlet::collide::parry::na::DVector;
 use verlet::collide::parry::shape::SharedShape;
 use verlet::math::Isometry2;
 use verlet::prelude::*;
+use verlet::reference::max_strain;
 use verlet::world::{DEFAULT_MAX_POINTS, HealthCheck};
 
 /// A world of `config` with one distance stage.
@@ -655,14 +656,6 @@ fn every_example_scene_soaks_for_100_000_steps() {
 
 // ----- extremes of settings, masses, geometry and scale --------------------------------
 
-/// The worst link error of `links` over its rest length, as a fraction.
-fn worst_strain(w: &World, links: StageHandle<DistanceConstraints>) -> f32 {
-    let d = w.stage(links).unwrap();
-    (0..d.len())
-        .map(|k| (d.length(w.points(), k).unwrap() / d.rest_length(k).unwrap() - 1.0).abs())
-        .fold(0.0, f32::max)
-}
-
 #[test]
 fn rigid_constraints_at_a_thousand_iterations_hold_without_gaining_energy() {
     for solver in [
@@ -693,7 +686,7 @@ fn rigid_constraints_at_a_thousand_iterations_hold_without_gaining_energy() {
                 "{solver:?}: energy rose"
             );
         }
-        let strain = worst_strain(&w, links);
+        let strain = max_strain(&w, links);
         assert!(strain < 1e-4, "{solver:?}: strain {strain}");
     }
 }
@@ -718,7 +711,7 @@ fn chains_holding_a_thousand_and_a_hundred_thousand_times_their_mass_stay_finite
             });
             let case = format!("1:{ratio} on {solver:?}");
             assert!(health.is_healthy(), "{case}: {health}");
-            let strain = worst_strain(&w, links);
+            let strain = max_strain(&w, links);
             // The exact solver holds any ratio; the iterative ones stretch, boundedly.
             if solver == LinkSolver::Auto {
                 assert!(strain < 1e-3, "{case}: strain {strain}");

@@ -47,23 +47,28 @@ fn check_positive(what: &'static str, v: f32) -> Result<(), WorldError> {
     }
 }
 
-/// Collects `count` items of `items` into a vector reserved up front, refused with
-/// [`WorldError::LimitExceeded`] beyond the world's room for points (`points` is how many
-/// points the items make) and with an out-of-memory error where the allocator cannot give
-/// the room: a builder asked for too much fails before it has allocated anything.
-fn gather<T>(
-    world: &World,
-    points: Option<usize>,
-    count: Option<usize>,
-    items: impl Iterator<Item = T>,
-    what: &'static str,
-) -> Result<Vec<T>, WorldError> {
-    world.check_room(points.unwrap_or(usize::MAX))?;
+/// An empty vector with room for `count` items (`None`: a count too large to compute),
+/// refused with an out-of-memory error where the allocator cannot give it.
+fn reserved<T>(count: Option<usize>, what: &'static str) -> Result<Vec<T>, WorldError> {
     let count = count.unwrap_or(usize::MAX);
     let mut v = Vec::new();
     v.try_reserve_exact(count)
         .map_err(|_| verlet_core::CoreError::OutOfMemory { what, count })?;
-    v.extend(items);
+    Ok(v)
+}
+
+/// The `count` points of `points` in a vector, refused before anything is allocated when
+/// they would not fit in the world ([`World::check_room`]) or in memory: a builder asked
+/// for too much fails without having allocated for it.
+fn gather(
+    world: &World,
+    count: Option<usize>,
+    points: impl Iterator<Item = Point>,
+    what: &'static str,
+) -> Result<Vec<Point>, WorldError> {
+    world.check_room(count.unwrap_or(usize::MAX))?;
+    let mut v = reserved(count, what)?;
+    v.extend(points);
     Ok(v)
 }
 
@@ -135,7 +140,7 @@ impl RopeSpec {
                 pt
             }
         });
-        gather(world, count, count, points, "rope points")
+        gather(world, count, points, "rope points")
     }
 }
 
@@ -292,17 +297,11 @@ pub fn cloth(
             let pt = Point::new(p).with_mass(spec.point_mass);
             if r == 0 { pt.pinned() } else { pt }
         });
-    let pts = gather(world, count, count, pts, "cloth points")?;
+    let pts = gather(world, count, pts, "cloth points")?;
     // Verticals and horizontals, and two diagonals a cell with shear.
     let cells = (w - 1) * (h - 1);
     let link_count = (h - 1) * w + h * (w - 1) + if spec.shear { 2 * cells } else { 0 };
-    let mut pairs = gather(
-        world,
-        Some(0),
-        Some(link_count),
-        std::iter::empty(),
-        "cloth links",
-    )?;
+    let mut pairs = reserved(Some(link_count), "cloth links")?;
     let mark = world.points().len();
     let points = world.add_points(&pts)?;
     let at = |r: usize, c: usize| points.start + r * w + cloth_slot(w, c);
@@ -452,7 +451,7 @@ pub fn blob(
             .with_radius(spec.point_radius)
             .with_velocity(spec.velocity)
     });
-    let pts = gather(world, Some(n), Some(n), pts, "blob points")?;
+    let pts = gather(world, Some(n), pts, "blob points")?;
     let mark = world.points().len();
     let ring = world.add_points(&pts)?;
     let pairs = (0..n).map(|k| (ring.start + k, ring.start + (k + 1) % n, spec.link));
@@ -707,16 +706,10 @@ pub fn block(
             .with_mass(spec.point_mass)
             .with_radius(spec.point_radius)
     });
-    let pts = gather(world, count, count, pts, "block points")?;
+    let pts = gather(world, count, pts, "block points")?;
     // Right and up from every point but the last column and row, two diagonals a cell.
     let link_count = (h - 1) * w + h * (w - 1) + 2 * (w - 1) * (h - 1);
-    let mut pairs = gather(
-        world,
-        Some(0),
-        Some(link_count),
-        std::iter::empty(),
-        "block links",
-    )?;
+    let mut pairs = reserved(Some(link_count), "block links")?;
     for r in 0..h {
         for c in 0..w {
             let at = |r: usize, c: usize| r * w + c;
