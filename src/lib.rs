@@ -27,7 +27,7 @@
 //! |---|---|
 //! | [`verlet_core`] (re-exported at the root) | points, integration, damping, the [`Stage`] trait |
 //! | [`constraints`] | distance constraints, area (pressure) constraints, tethers |
-//! | [`collide`] | collisions with planes and parry2d shapes: restitution, friction, no tunnelling |
+//! | [`collide`] | collisions with planes, parry2d shapes and other bodies: restitution, friction, no tunnelling |
 //! | [`ik`] | inverse kinematics: CCD and FABRIK chains with joint limits and weights |
 //! | [`world`] | the [`World`] that runs the step, the [`scene`] builders |
 //! | [`mod@reference`] | analytic solutions the tests and benches measure against |
@@ -57,7 +57,9 @@ pub mod prelude {
     pub use verlet_world::{Sleep, StageHandle, World, WorldConfig, WorldError};
 
     #[cfg(feature = "collide")]
-    pub use verlet_collide::{Collider, Colliders, Contact, Material, Plane, Planes};
+    pub use verlet_collide::{
+        Bodies, Collider, Colliders, Contact, Material, Outline, Plane, Planes, Touching,
+    };
     #[cfg(feature = "constraints")]
     pub use verlet_constraints::{
         Area, AreaConstraints, DistanceConstraints, Link, Projection, Solver as LinkSolver, Tethers,

@@ -4,6 +4,7 @@
 //! bounds, stability. None times anything; speed lives in the criterion benches.
 
 mod accuracy;
+mod bodies;
 mod collide;
 mod constraints;
 mod degenerate;

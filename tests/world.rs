@@ -361,7 +361,9 @@ fn the_same_inputs_give_bit_identical_results() {
             .iter()
             .all(|s| s.max_error.is_none() && s.time.is_zero())
     );
-    assert!(a.stats().stages.iter().all(|s| s.max_error.is_some()));
+    // Every stage that ran reports its error; the body contacts, with no bodies, did not.
+    let ran = a.stats().stages.iter().filter(|s| s.active);
+    assert!(ran.clone().count() >= 4 && ran.clone().all(|s| s.max_error.is_some()));
 }
 
 /// A stage with velocity work that does nothing: beside it, a world commits each substep

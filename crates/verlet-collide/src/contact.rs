@@ -75,6 +75,10 @@ pub struct Contact {
     /// The deepest penetration found during the step, in m, before the solver pushed the
     /// point out (> 0). For a point resting under gravity this is about `g h^2`.
     pub depth: f32,
+    /// The normal force of the contact (N), averaged over the step: the normal impulse
+    /// the solver gave it over the step's substeps, divided by the step's length. A
+    /// point of mass `m` resting on a floor under gravity `g` reports about `m g`.
+    pub force: f32,
 }
 
 /// A point and a surface close enough to touch during this substep, and what the solver
@@ -105,12 +109,15 @@ pub(crate) struct Touch {
     was_sliding: bool,
     /// Whether friction let it slide at the last iteration.
     slid: bool,
+    /// The effective inverse mass of the contact (1/kg): the point's, against a fixed
+    /// surface; for a contact between two bodies, the sum the correction is shared by.
+    pub weight: f32,
 }
 
 impl Touch {
-    /// A candidate pair that has not touched yet, of a point that was sliding at the end
-    /// of the previous substep or not.
-    pub fn new(point: u32, target: u32, was_sliding: bool) -> Self {
+    /// A candidate pair that has not touched yet, of effective inverse mass `weight`
+    /// (1/kg), of a point that was sliding at the end of the previous substep or not.
+    pub fn new(point: u32, target: u32, weight: f32, was_sliding: bool) -> Self {
         Touch {
             point,
             target,
@@ -123,6 +130,7 @@ impl Touch {
             rubbed: 0.0,
             was_sliding,
             slid: false,
+            weight,
         }
     }
 
@@ -184,28 +192,50 @@ impl Touch {
         self.depth > 0.0
     }
 
-    /// After the substep: gives the point the bounce of `material`, `surface` being the
-    /// surface's velocity (m/s) at the point.
+    /// The normal impulse (N s) the contact gave over a substep of `h` s.
     #[inline]
-    pub fn restitute(&self, v: &mut VelocitiesMut<'_>, material: &Material, surface: Vec2) {
+    pub fn impulse(&self, h: f32) -> f32 {
+        if self.weight > 0.0 {
+            self.pushed / (self.weight * h)
+        } else {
+            0.0
+        }
+    }
+
+    /// After the substep: the change of the relative normal velocity `vn` (m/s, along the
+    /// contact normal) that gives the contact the bounce of `material`, if any.
+    #[inline]
+    pub fn bounce(&self, vn: f32, material: &Material) -> Option<f32> {
         if !self.touched() || self.last < -TOUCH_SLOP {
-            return;
+            return None;
         }
         let target = if self.arrival < -material.restitution_threshold() {
             -material.restitution() * self.arrival
         } else {
             0.0
         };
-        let i = self.point as usize;
-        let vel = v.velocity(i);
-        let vn = self.normal.dot(&(vel - surface));
         // A point that began the substep inside the surface was pushed out by the whole
         // depth in one substep, which the commit turned into a normal speed of depth / h:
         // a point spawned 0.3 m deep left at 144 m/s at 480 Hz. It keeps only the bounce
         // of the speed it arrived with, so coming out adds no energy.
-        if vn < target || (self.began_inside && vn > target) {
-            v.set_velocity(i, vel + self.normal * (target - vn));
+        (vn < target || (self.began_inside && vn > target)).then_some(target - vn)
+    }
+
+    /// After the substep: gives the point the bounce of `material`, `surface` being the
+    /// surface's velocity (m/s) at the point.
+    #[inline]
+    pub fn restitute(&self, v: &mut VelocitiesMut<'_>, material: &Material, surface: Vec2) {
+        let i = self.point as usize;
+        let vel = v.velocity(i);
+        if let Some(dv) = self.bounce(self.normal.dot(&(vel - surface)), material) {
+            v.set_velocity(i, vel + self.normal * dv);
         }
+    }
+
+    /// The normal of the last contact found (world space).
+    #[inline]
+    pub fn normal(&self) -> Vec2 {
+        self.normal
     }
 }
 
@@ -277,9 +307,16 @@ impl ContactLog {
         }
     }
 
-    /// Ends a substep: logs the pairs that touched, each under the collider `collider`
-    /// maps its target to, keeping for each point and collider the deepest entry.
-    pub fn end_substep(&mut self, touches: &[Touch], collider: impl Fn(u32) -> u32) {
+    /// Ends a substep of `h` s of a step of `frame_dt` s: logs the pairs that touched, each
+    /// under the collider `collider` maps its target to, keeping for each point and
+    /// collider the deepest entry and the sum of the forces.
+    pub fn end_substep(
+        &mut self,
+        touches: &[Touch],
+        collider: impl Fn(u32) -> u32,
+        h: f32,
+        frame_dt: f32,
+    ) {
         self.fresh.clear();
         for t in touches.iter().filter(|t| t.touched()) {
             let c = Contact {
@@ -287,6 +324,7 @@ impl ContactLog {
                 collider: collider(t.target),
                 normal: t.normal,
                 depth: t.depth,
+                force: t.impulse(h) / frame_dt,
             };
             // Insert into the current point's run (a handful of entries), in collider order.
             let mut k = self.fresh.len();
@@ -399,11 +437,13 @@ fn key(c: &Contact) -> (u32, u32) {
     (c.point, c.collider)
 }
 
-/// Keeps in `into` the deeper of two entries of one pair.
+/// Keeps in `into` the deeper of two entries of one pair, with the sum of their forces.
 fn deepest(into: &mut Contact, other: Contact) {
+    let force = into.force + other.force;
     if other.depth > into.depth {
         *into = other;
     }
+    into.force = force;
 }
 
 #[cfg(test)]
@@ -416,7 +456,7 @@ mod tests {
     fn friction_holds_below_the_static_cone_and_slides_above_it() {
         let n = vec2(0.0, 1.0);
         let m = Material::default().with_friction(0.5, 0.25).unwrap();
-        let fresh = || Touch::new(0, 0, true);
+        let fresh = || Touch::new(0, 0, 1.0, true);
         // Tangential slip 0.4 against depth 1: inside the static cone (0.5): all removed.
         let c = fresh().correction(n, 1.0, vec2(0.4, -1.0), &m);
         assert!((c - vec2(-0.4, 1.0)).norm() < 1e-6, "{c:?}");
@@ -424,7 +464,7 @@ mod tests {
         let c = fresh().correction(n, 1.0, vec2(0.6, -1.0), &m);
         assert!((c - vec2(-0.25, 1.0)).norm() < 1e-6, "{c:?}");
         // A point that was holding breaks away at the static bound, 0.5, and is sliding.
-        let mut t = Touch::new(0, 0, false);
+        let mut t = Touch::new(0, 0, 1.0, false);
         let c = t.correction(n, 1.0, vec2(0.6, -1.0), &m);
         assert!((c - vec2(-0.5, 1.0)).norm() < 1e-6, "{c:?}");
         assert!(t.slid);
@@ -437,7 +477,7 @@ mod tests {
     fn the_friction_bound_holds_for_the_substep_not_the_iteration() {
         let n = vec2(0.0, 1.0);
         let m = Material::default().with_friction(0.5, 0.25).unwrap();
-        let mut t = Touch::new(0, 0, true);
+        let mut t = Touch::new(0, 0, 1.0, true);
         // Iteration 0: pushed in by 1, no slip. Iteration 1: a constraint drags the point
         // 0.3 sideways and 0.01 in; 0.3 is far above 0.5 * 0.01 but inside 0.5 * 1.01.
         t.correction(n, 1.0, vec2(0.0, -1.0), &m);
@@ -452,16 +492,16 @@ mod tests {
     #[test]
     fn the_log_keeps_the_deepest_entry_of_each_pair() {
         let mut log = ContactLog::default();
-        let mut a = Touch::new(3, 1, false);
+        let mut a = Touch::new(3, 1, 1.0, false);
         a.record(vec2(0.0, 1.0), 0.01, -1.0, 1.0);
-        let mut b = Touch::new(2, 1, false);
+        let mut b = Touch::new(2, 1, 1.0, false);
         b.record(vec2(0.0, 1.0), 0.02, -1.0, 1.0);
-        let mut c = Touch::new(3, 0, false);
+        let mut c = Touch::new(3, 0, 1.0, false);
         c.record(vec2(0.0, 1.0), 0.05, -1.0, 1.0);
         log.begin_substep(0);
-        log.end_substep(&[b, a], |t| t);
+        log.end_substep(&[b, a], |t| t, 1.0, 1.0);
         a.record(vec2(1.0, 0.0), 0.03, -1.0, 1.0);
-        log.end_substep(&[Touch::new(1, 0, false), a, c], |t| t);
+        log.end_substep(&[Touch::new(1, 0, 1.0, false), a, c], |t| t, 1.0, 1.0);
         let all: Vec<Contact> = log.all().copied().collect();
         let keys: Vec<_> = all.iter().map(|c| (c.point, c.collider)).collect();
         assert_eq!(keys, [(2, 1), (3, 0), (3, 1)], "{all:?}");
@@ -474,11 +514,11 @@ mod tests {
         let mut asleep = SleepMask::default();
         asleep.set(&Sleeping::new(&flags));
         log.set_sleeping(&asleep);
-        let (mut d, mut e) = (Touch::new(4, 0, false), Touch::new(2, 1, false));
+        let (mut d, mut e) = (Touch::new(4, 0, 1.0, false), Touch::new(2, 1, 1.0, false));
         d.record(vec2(0.0, 1.0), 0.04, -1.0, 1.0);
         e.record(vec2(0.0, 1.0), 0.01, -1.0, 1.0);
         log.begin_substep(0);
-        log.end_substep(&[e, d], |t| t);
+        log.end_substep(&[e, d], |t| t, 1.0, 1.0);
         let keys = |log: &ContactLog| log.all().map(|c| (c.point, c.collider)).collect::<Vec<_>>();
         assert_eq!(keys(&log), [(2, 1), (3, 0), (3, 1), (4, 0)]);
         assert_eq!(log.all().len(), 4);
@@ -491,7 +531,7 @@ mod tests {
         log.set_sleeping(&SleepMask::default());
         assert_eq!(keys(&log), [(2, 1), (3, 0), (3, 1), (4, 0)]);
         log.begin_substep(0);
-        log.end_substep(&[], |t| t);
+        log.end_substep(&[], |t| t, 1.0, 1.0);
         assert_eq!(log.all().len(), 0);
     }
 }

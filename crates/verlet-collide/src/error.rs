@@ -96,6 +96,46 @@ pub enum CollideError {
         /// How many colliders there are.
         len: usize,
     },
+    /// A push speed was not finite and > 0.
+    #[error("push speed must be finite and > 0 m/s, got {0}")]
+    InvalidPushSpeed(f32),
+    /// A point index did not name a point of the storage.
+    #[error("point {index} does not exist: there are {len}")]
+    PointOutOfRange {
+        /// The index as given.
+        index: usize,
+        /// How many points there are.
+        len: usize,
+    },
+    /// A point was given to a body twice, or to a second body.
+    #[error("point {point} is already in body {body}: a point belongs to one body, once")]
+    PointInTwoBodies {
+        /// The point's index.
+        point: usize,
+        /// The body that holds it (the one being built, if named twice).
+        body: usize,
+    },
+    /// A body had fewer points than its outline needs.
+    #[error(
+        "a body outlined {outline:?} needs more than {points} points (closed 3, open 2, points 1)"
+    )]
+    BodyTooSmall {
+        /// The outline asked for.
+        outline: crate::Outline,
+        /// How many points were given.
+        points: usize,
+    },
+    /// A closed body's ring was clockwise, flat or not finite.
+    #[error("a closed body's ring must be counter-clockwise with positive area, got area {0} m^2")]
+    NotCounterClockwise(f32),
+    /// A body index did not name a body.
+    #[error("body {index} does not exist: there are {len}")]
+    BodyOutOfRange {
+        /// The index as given.
+        index: usize,
+        /// How many bodies there are.
+        len: usize,
+    },
     /// A velocity was given to a static collider.
     #[error("collider {index} is static: only a kinematic collider has a velocity")]
     NotKinematic {

@@ -49,22 +49,28 @@
 //! - [`Colliders`] ([`shape`]): parry2d shapes at isometries, static or kinematic, behind a
 //!   BVH broadphase, with the swept path of each point tested so nothing passes through a
 //!   thin shape. The module's docs explain the broadphase and the tunnelling test.
+//! - [`Bodies`] ([`body`]): soft bodies against each other — the points of each body
+//!   against the edges of the others (and, where asked, of its own), behind a spatial hash
+//!   rebuilt each step. Its module's docs explain how a contact between two bodies keeps
+//!   momentum and why the stage lives in this layer.
 //! - [`Material`] ([`material`]): restitution and static and kinetic friction, shared by
-//!   both.
-//! - [`Contact`] ([`contact`]): what a game can ask of either stage — which points touched
-//!   which collider during the last step, with normal and depth. The module's docs
-//!   explain why friction is applied in position space and restitution at the velocity
-//!   level.
+//!   all three; two bodies' materials mix by [`Material::combine`].
+//! - [`Contact`] ([`contact`]): what a game can ask of each stage — which points touched
+//!   which collider (or body) during the last step, with normal, depth and force. The
+//!   module's docs explain why friction is applied in position space and restitution at
+//!   the velocity level.
 //!
-//! Both stages run in [`Phase::Contact`](verlet_core::Phase::Contact), last in every
-//! iteration, so each iteration ends with the points outside the geometry. Neither ever
+//! All three stages run in [`Phase::Contact`](verlet_core::Phase::Contact), last in every
+//! iteration, so each iteration ends with the points outside the geometry. None ever
 //! moves a pinned point, allocates in a step once its buffers have grown, or fails: bad
 //! input is rejected when it is given, with a [`CollideError`] naming the value.
 
 #![deny(missing_docs)]
 
+pub mod body;
 pub mod contact;
 pub mod error;
+mod grid;
 pub mod material;
 pub mod plane;
 pub mod shape;
@@ -73,6 +79,7 @@ pub mod shape;
 /// verlet's own.
 pub use parry2d as parry;
 
+pub use body::{Bodies, DEFAULT_PUSH_SPEED, Outline, Touching};
 pub use contact::{Contact, Contacts};
 pub use error::CollideError;
 pub use material::Material;

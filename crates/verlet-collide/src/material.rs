@@ -111,6 +111,30 @@ impl Material {
         self.kinetic_friction
     }
 
+    /// The material of a contact between a surface of `self` and one of `other`, as
+    /// between two bodies ([`Bodies`](crate::Bodies)): the larger restitution and
+    /// restitution threshold (the bouncier surface bounces), and the geometric mean of
+    /// each friction coefficient (ice on anything slides; two rubbers grip as rubber), as
+    /// Box2D and Rapier mix them. Symmetric, and kinetic stays at most static.
+    ///
+    /// ```
+    /// use verlet_collide::Material;
+    /// let rubber = Material::new(0.8)?.with_friction(1.0, 0.8)?;
+    /// let wood = Material::new(0.2)?.with_friction(0.25, 0.2)?;
+    /// let mixed = rubber.combine(&wood);
+    /// assert_eq!((mixed.restitution(), mixed.static_friction()), (0.8, 0.5));
+    /// assert_eq!(mixed, wood.combine(&rubber));
+    /// # Ok::<(), verlet_collide::CollideError>(())
+    /// ```
+    pub fn combine(&self, other: &Material) -> Material {
+        Material {
+            restitution: self.restitution.max(other.restitution),
+            restitution_threshold: self.restitution_threshold.max(other.restitution_threshold),
+            static_friction: (self.static_friction * other.static_friction).sqrt(),
+            kinetic_friction: (self.kinetic_friction * other.kinetic_friction).sqrt(),
+        }
+    }
+
     /// Whether the material has any friction.
     #[inline]
     pub(crate) fn has_friction(&self) -> bool {

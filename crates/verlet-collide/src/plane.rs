@@ -229,8 +229,12 @@ impl Stage for Planes {
                 let reach = points.radius(i) + d.norm() + self.margin;
                 for (k, plane) in self.planes.iter().enumerate() {
                     if plane.signed_distance(points.position(i)) < reach {
-                        self.touches
-                            .push(Touch::new(i as u32, k as u32, self.sliding.get(i)));
+                        self.touches.push(Touch::new(
+                            i as u32,
+                            k as u32,
+                            points.inv_mass(i),
+                            self.sliding.get(i),
+                        ));
                     }
                 }
             }
@@ -251,12 +255,13 @@ impl Stage for Planes {
         }
     }
 
-    fn end_substep(&mut self, points: &mut VelocitiesMut<'_>, _: &StepContext) {
+    fn end_substep(&mut self, points: &mut VelocitiesMut<'_>, ctx: &StepContext) {
         for t in &self.touches {
             t.restitute(points, &self.materials[t.target as usize], Vec2::zeros());
         }
         self.sliding.update(&self.touches);
-        self.log.end_substep(&self.touches, |k| k);
+        self.log
+            .end_substep(&self.touches, |k| k, ctx.dt, ctx.frame_dt);
     }
 
     /// The deepest penetration of any point into any plane now, in m.

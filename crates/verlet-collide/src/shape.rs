@@ -886,7 +886,7 @@ impl Stage for Colliders {
                             .prev
                             .rotation
                             .inverse_transform_vector(&(s - part.prev.translation.vector));
-                        touches.push(Touch::new(i as u32, j, sliding.get(i)));
+                        touches.push(Touch::new(i as u32, j, points.inv_mass(i), sliding.get(i)));
                         frames.push(Frame {
                             start: at_start,
                             shift: at_end - at_start,
@@ -916,7 +916,7 @@ impl Stage for Colliders {
         }
     }
 
-    fn end_substep(&mut self, points: &mut VelocitiesMut<'_>, _: &StepContext) {
+    fn end_substep(&mut self, points: &mut VelocitiesMut<'_>, ctx: &StepContext) {
         for t in &self.touches {
             let c = &self.colliders[self.parts[t.target as usize].collider as usize];
             let surface = c.velocity_at(points.position(t.point as usize));
@@ -924,8 +924,12 @@ impl Stage for Colliders {
         }
         self.sliding.update(&self.touches);
         let parts = &self.parts;
-        self.log
-            .end_substep(&self.touches, |j| parts[j as usize].collider);
+        self.log.end_substep(
+            &self.touches,
+            |j| parts[j as usize].collider,
+            ctx.dt,
+            ctx.frame_dt,
+        );
     }
 
     /// The deepest penetration of any dynamic point into any collider, in m (0 when none

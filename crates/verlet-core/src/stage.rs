@@ -193,6 +193,16 @@ pub trait Stage: Any + Send {
         false
     }
 
+    /// Whether the couplings the stage reports ([`couple`](Stage::couple)) changed during
+    /// the last step, as those of a stage of contacts between bodies do when two bodies
+    /// meet: the world then finds the bodies again before the next step, and the bodies
+    /// that joined wake together. Called after every step while sleeping is on, on a stage
+    /// whose `couple` returned `true`. The default, `false`, is right for every stage whose
+    /// couplings change only when it is edited.
+    fn recouple(&mut self) -> bool {
+        false
+    }
+
     /// The set of sleeping points changed (only called on a stage whose
     /// [`couple`](Stage::couple) returned `true`). A sleeping point is at rest and must stay
     /// exactly where it is: the stage neither moves it nor changes its velocity until a

@@ -587,6 +587,9 @@ pub struct Layers {
     pub chains: StageHandle<IkChains>,
     /// Planes (the ground, walls).
     pub planes: StageHandle<verlet_collide::Planes>,
+    /// Contacts between bodies (blobs in a pile, a rope on itself). Empty, it does no
+    /// work: a scene whose bodies do not touch pays nothing for it.
+    pub bodies: StageHandle<verlet_collide::Bodies>,
 }
 
 #[cfg(all(feature = "constraints", feature = "collide", feature = "ik"))]
@@ -602,7 +605,21 @@ impl Layers {
             areas: world.add_stage(AreaConstraints::new(projection))?,
             chains: world.add_stage(IkChains::new())?,
             planes: world.add_stage(verlet_collide::Planes::new())?,
+            bodies: world.add_stage(verlet_collide::Bodies::new())?,
         })
+    }
+
+    /// Makes the points `points` (in outline order) a body that collides with the other
+    /// bodies, with `material`; returns its index in [`Layers::bodies`]. A blob is
+    /// `Outline::Closed` over `blob.points`, a rope `Outline::Open` over `rope.points`.
+    pub fn add_body(
+        &self,
+        world: &mut World,
+        outline: verlet_collide::Outline,
+        points: Range<usize>,
+        material: verlet_collide::Material,
+    ) -> Result<usize, WorldError> {
+        world.edit_stage(self.bodies, |b, p| b.add(p, outline, points, material))
     }
 
     /// Adds the ground `y = height` with `material`; returns the plane's index.

@@ -1274,6 +1274,12 @@ impl World {
                     e.stage.take_disturbed(&mut |i| islands.wake_point(i));
                 }
             }
+            // Bodies that met join islands: found again before the next step.
+            for e in self.stages.iter_mut().filter(|e| e.couples) {
+                if e.stage.recouple() {
+                    self.islands.invalidate();
+                }
+            }
             self.islands
                 .count_stillness(self.points.slices_mut(), sleep, dt);
         }

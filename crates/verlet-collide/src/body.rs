@@ -1,0 +1,1285 @@
+//! Contacts between soft bodies: the points of each body against the edges of the others,
+//! and, where asked, of its own.
+//!
+//! # Bodies and their edges
+//!
+//! A body is a set of points the stage knows as one ([`Bodies::add`]), with an
+//! [`Outline`]:
+//!
+//! - [`Outline::Closed`]: a counter-clockwise ring, such as a blob's. Its edges are the
+//!   ring's sides, one-sided: a point over a side is pushed out along the side's outward
+//!   normal. A point found deep inside is pushed out through the nearest side, never
+//!   through the body.
+//! - [`Outline::Open`]: a polyline, such as a rope. Its edges are capsules of the radii of
+//!   their ends; a point is kept on the side of each edge it was on when the substep began,
+//!   so a rope cannot be passed through, however fast it is crossed.
+//! - [`Outline::Points`]: loose points, each a disc of its radius: particles, or a cloth
+//!   colliding point to point.
+//!
+//! A point of one body collides with every edge of every other body (a point of a
+//! `Points` body with their points), and with the edges of its own body when the body
+//! collides with itself ([`Bodies::set_self_collision`]), skipping the edges that touch the
+//! point or its neighbours on the outline: those touch it by construction. Contact is at
+//! the sum of the radii, `r_p + (1 - t) r_a + t r_b` at the point `q = a + t (b - a)` of the
+//! edge nearest the point, and at least the skin.
+//!
+//! # One contact, three points, momentum kept
+//!
+//! A contact is the constraint `C = n . (p - q) - R >= 0`, whose gradient is `n` for the
+//! point and `-(1 - t) n`, `-t n` for the edge's ends. Its correction is shared by inverse
+//! mass as every position-based constraint's is: the relative motion of point and edge
+//! behaves as one point of inverse mass `w = w_p + (1 - t)^2 w_a + t^2 w_b`, so the contact
+//! finds the correction of that point with the rules of [`crate::contact`] (push-out,
+//! Coulomb friction bounded by the substep's normal correction, restitution of the arrival
+//! speed) and shares it out: `w_p / w` of it moves the point, `(1 - t) w_a / w` and
+//! `t w_b / w` move the ends the other way. The momenta of the three changes sum to zero,
+//! so every contact conserves the pair's linear momentum. The two bodies' [`Material`]s
+//! mix by [`Material::combine`].
+//!
+//! # The broadphase: a spatial hash rebuilt each step
+//!
+//! At the first substep of each step every body point gets the box its disc sweeps until
+//! the step ends at its present speed, and goes into a uniform grid, hashed, in the cell of
+//! its box's centre; a cell is an edge and a mean box wide. The grid is a counting sort
+//! into flat arrays, reused from step to step, so it allocates nothing once warm. Each edge
+//! then asks the grid for the boxes that overlap its own (its ends' boxes, and the margin)
+//! and keeps the points close enough to touch it before the step ends at the speed they
+//! close on it. Each pair is found once, and the pairs are sorted by point, so the same
+//! scene gives the same pairs in the same order. The cost is linear in the points and
+//! edges, whatever the number of bodies.
+//!
+//! Each substep then keeps the pairs within reach of touching during it (the contact
+//! radius, the pair's closing motion and the margin), and its iterations resolve those
+//! only.
+//!
+//! A point found inside a closed body with none of that body's edges in reach — two bodies
+//! created overlapping, or a crush the solver could not undo — is found with the pairs:
+//! each closed body tests the points in its bounding box that have no pair with it for
+//! being inside (by ray crossing), and gives each its nearest side, which pushes it out
+//! from however deep until it is out.
+//!
+//! # Why it is a stage of the collide layer
+//!
+//! A body's outline is a list of point indices, the same whether its shape is held by
+//! links, an area, shape matching or a user's constraint: the stage needs no constraint to
+//! know a body, so it depends on verlet-core alone, as the layering asks, and a scene
+//! without body contacts does not build it. It is a contact, with the rules of the other
+//! contact stages (one-sided, friction bounded by the normal correction, restitution of the
+//! arrival speed, a log a game can query), so it shares their code and their
+//! [`Material`], and runs with them in [`Phase::Contact`], last in each iteration.
+//!
+//! # Sleeping
+//!
+//! Touching bodies share an island: the stage joins them in the world's couplings
+//! ([`Stage::couple`]) and, when a step finds a contact between bodies it had not joined,
+//! asks the world to find the islands again ([`Stage::recouple`]). A body at rest on another
+//! then sleeps with it; a body reaching a sleeping one wakes it
+//! ([`Stage::take_disturbed`]), and until it wakes treats it as immovable.
+
+use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
+use verlet_core::math::{cross, perp};
+use verlet_core::{
+    CoreError, Phase, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
+};
+
+use crate::contact::{Contact, ContactLog, Contacts, Sliding, Touch};
+use crate::error::CollideError;
+use crate::grid::Grid;
+use crate::material::Material;
+use crate::{DEFAULT_MARGIN, DEFAULT_SKIN, check_distance};
+
+/// The default speed (m/s) at which a point found deep inside a body is moved out
+/// ([`Bodies::with_push_speed`]).
+pub const DEFAULT_PUSH_SPEED: f32 = 3.0;
+
+/// No body: the body of a point no body holds.
+const NONE: u32 = u32::MAX;
+
+/// What a body's points outline: its edges, and whether it has an inside.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Outline {
+    /// A closed counter-clockwise ring (at least 3 points): a blob. Its edges are the
+    /// ring's sides; a point found inside is pushed out through the nearest side.
+    Closed,
+    /// An open polyline (at least 2 points): a rope. Its edges are capsules; a point stays
+    /// on the side of each edge it came from.
+    Open,
+    /// Loose points (at least 1), each a disc of its radius: particles, or a cloth that
+    /// collides point to point.
+    Points,
+}
+
+impl Outline {
+    fn min_points(self) -> usize {
+        match self {
+            Outline::Closed => 3,
+            Outline::Open => 2,
+            Outline::Points => 1,
+        }
+    }
+}
+
+/// Two bodies touching during the last step, and how hard.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Touching {
+    /// The lower body index.
+    pub first: u32,
+    /// The higher body index.
+    pub second: u32,
+    /// The total normal force between them (N), averaged over the step.
+    pub force: f32,
+    /// How many contacts (point against body) make it up.
+    pub contacts: u32,
+}
+
+/// A candidate pair of the step: a point and an edge of a body.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Candidate {
+    point: u32,
+    edge: u32,
+    /// The edge's body.
+    body: u32,
+}
+
+/// What the geometry of a point and an edge is now.
+#[derive(Debug, Clone, Copy)]
+struct Probe {
+    /// The parameter of the nearest point `q` of the edge, in [0, 1].
+    t: f32,
+    /// `p - q` (m).
+    delta: Vec2,
+    /// `|p - q|` (m).
+    dist: f32,
+    /// `b - a` (m).
+    ab: Vec2,
+}
+
+/// Relative positions and radii, from the solver's view or from committed slices.
+trait Geometry {
+    /// `position(to) - position(from)`.
+    fn rel(&self, from: usize, to: usize) -> Vec2;
+    fn radius(&self, i: usize) -> f32;
+}
+
+impl Geometry for PointsMut<'_> {
+    #[inline]
+    fn rel(&self, from: usize, to: usize) -> Vec2 {
+        self.offset(from, to)
+    }
+    #[inline]
+    fn radius(&self, i: usize) -> f32 {
+        PointsMut::radius(self, i)
+    }
+}
+
+impl Geometry for PointSlices<'_> {
+    #[inline]
+    fn rel(&self, from: usize, to: usize) -> Vec2 {
+        Vec2::new(self.x[to] - self.x[from], self.y[to] - self.y[from])
+    }
+    #[inline]
+    fn radius(&self, i: usize) -> f32 {
+        self.radius[i]
+    }
+}
+
+#[inline]
+fn probe(g: &impl Geometry, i: usize, a: usize, b: usize) -> Probe {
+    let ab = g.rel(a, b);
+    let ap = g.rel(a, i);
+    let l2 = ab.norm_squared();
+    let t = if l2 > 0.0 {
+        (ap.dot(&ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let delta = ap - ab * t;
+    Probe {
+        t,
+        delta,
+        dist: delta.norm(),
+        ab,
+    }
+}
+
+/// The outward unit normal of the side `ab` of a counter-clockwise ring (clockwise
+/// perpendicular), or `None` for a side of no length.
+#[inline]
+fn outward(ab: Vec2) -> Option<Vec2> {
+    let len = ab.norm();
+    (len > f32::MIN_POSITIVE).then(|| -perp(ab) / len)
+}
+
+/// Soft bodies colliding with each other (and themselves): one stage for all of them.
+///
+/// ```
+/// use verlet_collide::{Bodies, Material, Outline};
+/// use verlet_core::{Damping, Point, Points, PointStorage, PointsMut, Stage, StepContext,
+///     VelocitiesMut, integrate, math::vec2};
+///
+/// // Two free points of 1 kg with radius 0.1 m, one moving at 2 m/s onto the other.
+/// let mut points = Points::new();
+/// let a = points.add(Point::new(vec2(0.0, 0.0)).with_radius(0.1).with_velocity(vec2(2.0, 0.0)))?;
+/// let b = points.add(Point::new(vec2(0.5, 0.0)).with_radius(0.1))?;
+/// let mut bodies = Bodies::new();
+/// bodies.add(&points, Outline::Points, [a], Material::default())?;
+/// bodies.add(&points, Outline::Points, [b], Material::default())?;
+///
+/// let (h, g) = (1.0 / 60.0, vec2(0.0, 0.0));
+/// let ctx = StepContext::new(h, 1, 2, g);
+/// for step in 0..60 {
+///     integrate::predict(&mut points, h, if step == 0 { 0.0 } else { h }, g, Damping::NONE);
+///     let mut view = PointsMut::from_slices(points.slices_mut());
+///     bodies.begin_substep(&mut view, &ctx);
+///     for k in 0..2 {
+///         bodies.solve(&mut view, &ctx.at(0, k));
+///     }
+///     integrate::commit(&mut points, h);
+///     bodies.end_substep(&mut VelocitiesMut::from_slices(points.slices_mut()), &ctx);
+/// }
+/// // A perfectly inelastic collision of equal masses: they move on together at 1 m/s.
+/// let (va, vb) = (points.velocity(a).unwrap(), points.velocity(b).unwrap());
+/// assert!((va.x - 1.0).abs() < 1e-4 && (vb.x - 1.0).abs() < 1e-4, "{va:?} {vb:?}");
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct Bodies {
+    // ----- the bodies ---------------------------------------------------------------
+    outline: Vec<Outline>,
+    material: Vec<Material>,
+    self_collision: Vec<bool>,
+    /// Body `k`'s points are `members[member_start[k]..member_start[k + 1]]`, in outline
+    /// order.
+    members: Vec<u32>,
+    member_start: Vec<u32>,
+    /// Body `k`'s edges are `edge_start[k]..edge_start[k + 1]`; edge `e` runs from
+    /// `edge_a[e]` to `edge_b[e]` (the same point for a `Points` body).
+    edge_start: Vec<u32>,
+    edge_a: Vec<u32>,
+    edge_b: Vec<u32>,
+    edge_body: Vec<u32>,
+    /// Per point index: its body ([`NONE`] for none) and its place on the body's outline.
+    body_of: Vec<u32>,
+    slot: Vec<u32>,
+    margin: f32,
+    skin: f32,
+    push_speed: f32,
+    // ----- the step -----------------------------------------------------------------
+    grid: Grid,
+    /// Per point index: the box its disc sweeps this step (centre, half-extents; m).
+    boxes: Vec<(Vec2, Vec2)>,
+    candidates: Vec<Candidate>,
+    /// Scratch: candidates found inside a closed body, before they join the rest.
+    inside: Vec<Candidate>,
+    /// Per candidate: the contact's state, the material it mixes, the side of an open
+    /// edge the point was on at the start of the substep (+1 or -1), the edge parameter
+    /// of its last contact, and whether it touched during the step.
+    touches: Vec<Touch>,
+    materials: Vec<Material>,
+    side: Vec<f32>,
+    at: Vec<f32>,
+    touched: Vec<bool>,
+    /// The candidates near enough to touch during this substep, in order; and whether
+    /// each candidate is the way out of a closed body its point was found inside, far
+    /// from every side, at the start of the step.
+    live: Vec<u32>,
+    exit: Vec<bool>,
+    sliding: Sliding,
+    log: ContactLog,
+    pairs: Vec<Touching>,
+    // ----- sleeping -----------------------------------------------------------------
+    asleep: SleepMask,
+    disturbed: Vec<u32>,
+    /// The pairs of points (each body's first, or a loose point) the stage joins in the
+    /// couplings, sorted.
+    joined: Vec<(u32, u32)>,
+    /// Scratch for finding them again.
+    near: Vec<(u32, u32)>,
+    edits: EditLog,
+}
+
+impl Default for Bodies {
+    fn default() -> Self {
+        Bodies {
+            outline: Vec::new(),
+            material: Vec::new(),
+            self_collision: Vec::new(),
+            members: Vec::new(),
+            member_start: vec![0],
+            edge_start: vec![0],
+            edge_a: Vec::new(),
+            edge_b: Vec::new(),
+            edge_body: Vec::new(),
+            body_of: Vec::new(),
+            slot: Vec::new(),
+            margin: DEFAULT_MARGIN,
+            skin: DEFAULT_SKIN,
+            push_speed: DEFAULT_PUSH_SPEED,
+            grid: Grid::default(),
+            boxes: Vec::new(),
+            candidates: Vec::new(),
+            inside: Vec::new(),
+            touches: Vec::new(),
+            materials: Vec::new(),
+            side: Vec::new(),
+            at: Vec::new(),
+            touched: Vec::new(),
+            live: Vec::new(),
+            exit: Vec::new(),
+            sliding: Sliding::default(),
+            log: ContactLog::default(),
+            pairs: Vec::new(),
+            asleep: SleepMask::default(),
+            disturbed: Vec::new(),
+            joined: Vec::new(),
+            near: Vec::new(),
+            edits: EditLog::default(),
+        }
+    }
+}
+
+impl Bodies {
+    /// No bodies.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The same stage with contact margin `margin` (m, >= 0, default 0.01 m): how far
+    /// beyond their reach a point and an edge may be at the start of a step and still be
+    /// tested during it.
+    pub fn with_margin(mut self, margin: f32) -> Result<Self, CollideError> {
+        self.margin = check_distance("contact margin", margin)?;
+        Ok(self)
+    }
+
+    /// The same stage with skin `skin` (m, >= 0, default [`DEFAULT_SKIN`]): the least
+    /// contact distance, so that points of no radius still meet an edge before they are
+    /// on it.
+    pub fn with_skin(mut self, skin: f32) -> Result<Self, CollideError> {
+        self.skin = check_distance("contact skin", skin)?;
+        Ok(self)
+    }
+
+    /// The same stage with push speed `speed` (m/s, > 0, default [`DEFAULT_PUSH_SPEED`]):
+    /// how fast a point found deep inside a body is moved out of it. Deeper than a substep
+    /// of that speed, it takes several substeps to leave, so that leaving does not fling it
+    /// (or the body) apart; Box2D caps its push-out the same way.
+    pub fn with_push_speed(mut self, speed: f32) -> Result<Self, CollideError> {
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(CollideError::InvalidPushSpeed(speed));
+        }
+        self.push_speed = speed;
+        Ok(self)
+    }
+
+    /// The number of bodies.
+    pub fn len(&self) -> usize {
+        self.outline.len()
+    }
+
+    /// Whether there are no bodies.
+    pub fn is_empty(&self) -> bool {
+        self.outline.is_empty()
+    }
+
+    /// Adds a body over `points` (indices into `storage`, in outline order; a closed ring
+    /// counter-clockwise) with `material`, and returns its index. It does not collide with
+    /// itself until [`set_self_collision`](Self::set_self_collision) says so.
+    ///
+    /// Rejected, with nothing added: an index out of range, a point named twice or already
+    /// in another body, fewer points than the outline needs (3 closed, 2 open, 1), or a
+    /// closed ring without positive area.
+    pub fn add<S: PointStorage + ?Sized>(
+        &mut self,
+        storage: &S,
+        outline: Outline,
+        points: impl IntoIterator<Item = usize>,
+        material: Material,
+    ) -> Result<usize, CollideError> {
+        let len = storage.len();
+        let first = self.members.len();
+        let body = self.outline.len() as u32;
+        let checked = (|| {
+            for index in points {
+                if index >= len {
+                    return Err(CollideError::PointOutOfRange { index, len });
+                }
+                if let Some(&b) = self.body_of.get(index).filter(|&&b| b != NONE) {
+                    return Err(CollideError::PointInTwoBodies {
+                        point: index,
+                        body: b as usize,
+                    });
+                }
+                if self.members[first..].contains(&(index as u32)) {
+                    return Err(CollideError::PointInTwoBodies {
+                        point: index,
+                        body: body as usize,
+                    });
+                }
+                self.members.push(index as u32);
+            }
+            let count = self.members.len() - first;
+            if count < outline.min_points() {
+                return Err(CollideError::BodyTooSmall {
+                    outline,
+                    points: count,
+                });
+            }
+            if outline == Outline::Closed {
+                let s = storage.slices();
+                let ring = &self.members[first..];
+                let o = ring[0] as usize;
+                let rel = |k: usize| {
+                    let i = ring[k % ring.len()] as usize;
+                    Vec2::new(s.x[i] - s.x[o], s.y[i] - s.y[o])
+                };
+                let area: f32 = (1..ring.len())
+                    .map(|k| cross(rel(k), rel(k + 1)))
+                    .sum::<f32>()
+                    * 0.5;
+                if !(area > 0.0 && area.is_finite()) {
+                    return Err(CollideError::NotCounterClockwise(area));
+                }
+            }
+            Ok(())
+        })();
+        if let Err(e) = checked {
+            self.members.truncate(first);
+            return Err(e);
+        }
+        let ring = first..self.members.len();
+        let n = ring.len();
+        if self.body_of.len() < len {
+            self.body_of.resize(len, NONE);
+            self.slot.resize(len, 0);
+        }
+        for (k, m) in ring.clone().enumerate() {
+            let i = self.members[m] as usize;
+            self.body_of[i] = body;
+            self.slot[i] = k as u32;
+        }
+        let edges = match outline {
+            Outline::Closed => n,
+            Outline::Open => n - 1,
+            Outline::Points => n,
+        };
+        for k in 0..edges {
+            let a = self.members[first + k];
+            let b = match outline {
+                Outline::Points => a,
+                _ => self.members[first + (k + 1) % n],
+            };
+            self.edge_a.push(a);
+            self.edge_b.push(b);
+            self.edge_body.push(body);
+        }
+        self.edge_start.push(self.edge_a.len() as u32);
+        self.member_start.push(self.members.len() as u32);
+        self.outline.push(outline);
+        self.material.push(material);
+        self.self_collision.push(false);
+        self.edits
+            .touch(self.members[ring].iter().map(|&i| i as usize));
+        Ok(body as usize)
+    }
+
+    fn check(&self, body: usize) -> Result<(), CollideError> {
+        if body < self.len() {
+            Ok(())
+        } else {
+            Err(CollideError::BodyOutOfRange {
+                index: body,
+                len: self.len(),
+            })
+        }
+    }
+
+    fn body_points(&self, body: usize) -> &[u32] {
+        &self.members[self.member_start[body] as usize..self.member_start[body + 1] as usize]
+    }
+
+    /// The points of body `body`, in outline order.
+    pub fn points(&self, body: usize) -> Option<impl ExactSizeIterator<Item = usize> + '_> {
+        self.check(body).ok()?;
+        Some(self.body_points(body).iter().map(|&i| i as usize))
+    }
+
+    /// The outline of body `body`.
+    pub fn outline(&self, body: usize) -> Option<Outline> {
+        self.outline.get(body).copied()
+    }
+
+    /// The body point `point` belongs to, if any.
+    pub fn body_of(&self, point: usize) -> Option<usize> {
+        self.body_of
+            .get(point)
+            .filter(|&&b| b != NONE)
+            .map(|&b| b as usize)
+    }
+
+    /// The material of body `body`.
+    pub fn material(&self, body: usize) -> Option<&Material> {
+        self.material.get(body)
+    }
+
+    /// Replaces the material of body `body`.
+    pub fn set_material(&mut self, body: usize, material: Material) -> Result<(), CollideError> {
+        self.check(body)?;
+        self.material[body] = material;
+        self.touch(body);
+        Ok(())
+    }
+
+    /// Whether body `body` collides with itself.
+    pub fn self_collision(&self, body: usize) -> Option<bool> {
+        self.self_collision.get(body).copied()
+    }
+
+    /// Makes body `body` collide with itself, or stop: a rope that must not pass through
+    /// its own coils, a cloth that must not fold through itself. Its points meet its edges
+    /// except those of their own neighbours on the outline (the edges that share a point
+    /// with the point before, the point itself or the point after); a `Points` body's
+    /// points meet each other. A rope's links should be longer than twice its points'
+    /// radius, or its straight neighbours touch at rest.
+    pub fn set_self_collision(&mut self, body: usize, on: bool) -> Result<(), CollideError> {
+        self.check(body)?;
+        self.self_collision[body] = on;
+        self.touch(body);
+        Ok(())
+    }
+
+    fn touch(&mut self, body: usize) {
+        let r = self.member_start[body] as usize..self.member_start[body + 1] as usize;
+        self.edits
+            .touch(self.members[r].iter().map(|&i| i as usize));
+    }
+
+    /// Whether `p` (m) is inside closed body `body` in `storage`, by ray crossing; `None`
+    /// for a body that is not closed or does not exist, or points out of range.
+    pub fn contains<S: PointStorage + ?Sized>(
+        &self,
+        storage: &S,
+        body: usize,
+        p: Vec2,
+    ) -> Option<bool> {
+        if self.outline.get(body) != Some(&Outline::Closed) {
+            return None;
+        }
+        let s = storage.slices();
+        let ring = self.body_points(body);
+        if ring.iter().any(|&i| i as usize >= s.len()) {
+            return None;
+        }
+        Some(crosses_odd(ring.len(), |k| {
+            let i = ring[k] as usize;
+            Vec2::new(s.x[i] - p.x, s.y[i] - p.y)
+        }))
+    }
+
+    /// Every point's contacts with other bodies (and its own, colliding with itself)
+    /// during the last step, one entry per point and body (the deepest, with the sum of
+    /// the forces), sorted by point then body. [`Contact::collider`] is the index of the
+    /// body whose edge the point met; the normal points from that edge to the point. A
+    /// sleeping point keeps the contacts it had when it fell asleep.
+    pub fn contacts(&self) -> Contacts<'_> {
+        self.log.all()
+    }
+
+    /// The contacts of point `point` during the last step, by body.
+    pub fn contacts_of(&self, point: usize) -> &[Contact] {
+        self.log.of(point as u32)
+    }
+
+    /// The contacts of other bodies' points with the edges of body `body` during the last
+    /// step, by point.
+    pub fn contacts_with(&self, body: usize) -> impl Iterator<Item = &Contact> + '_ {
+        self.log.with(body as u32)
+    }
+
+    /// The pairs of bodies that touched during the last step, each once (`first <
+    /// second`; a body touching itself is `first == second`), with the force between
+    /// them, sorted.
+    pub fn touching(&self) -> &[Touching] {
+        &self.pairs
+    }
+
+    // ----- the step, in parts ---------------------------------------------------------
+
+    /// Finds the step's candidate pairs, at the first substep: every point and edge that
+    /// may touch before the step ends, at the speeds they have now.
+    fn find_candidates(&mut self, p: &PointsMut<'_>, ctx: &StepContext) {
+        self.candidates.clear();
+        self.disturbed.clear();
+        // Each point's box: the ground its disc sweeps from the start of this substep to
+        // the end of the step, at its speed now.
+        self.boxes.clear();
+        self.boxes.resize(p.len(), (Vec2::zeros(), Vec2::zeros()));
+        let steps = (ctx.substeps - ctx.substep) as f32;
+        let mut total = 0.0f32;
+        for &i in &self.members {
+            let i = i as usize;
+            let (d, r) = (p.displacement(i), p.radius(i));
+            let centre = p.position(i) + d * (0.5 * steps - 1.0);
+            let half = Vec2::new(r + 0.5 * steps * d.x.abs(), r + 0.5 * steps * d.y.abs());
+            self.boxes[i] = (centre, half);
+            total += half.x + half.y;
+        }
+        let mut longest = 0.0f32;
+        for (a, b) in self.edge_a.iter().zip(&self.edge_b) {
+            longest = longest.max(p.offset(*a as usize, *b as usize).norm());
+        }
+        // Cells an edge and a mean box wide, so a query covers two or three cells a side; a
+        // box more than twice the mean is kept apart.
+        let slack = self.margin + self.skin;
+        let mean = 0.5 * total / self.members.len().max(1) as f32;
+        let widest = 2.0 * mean + slack;
+        let cell = longest + 2.0 * mean + slack;
+        self.grid.clear();
+        for &i in &self.members {
+            let (centre, half) = self.boxes[i as usize];
+            self.grid.enter(i, centre, half);
+        }
+        self.grid.build(
+            if cell.is_finite() && cell > 0.0 {
+                cell
+            } else {
+                1.0
+            },
+            widest,
+        );
+
+        for e in 0..self.edge_a.len() {
+            let (a, b) = (self.edge_a[e] as usize, self.edge_b[e] as usize);
+            let ((ca, ha), (cb, hb)) = (self.boxes[a], self.boxes[b]);
+            let s = Vec2::new(slack, slack);
+            let lo = (ca - ha).inf(&(cb - hb)) - s;
+            let hi = (ca + ha).sup(&(cb + hb)) + s;
+            let rule = self.rule(e);
+            let (ab, da, db) = (p.offset(a, b), p.displacement(a), p.displacement(b));
+            let (ab2, ra) = (ab.norm_squared(), p.radius(a).max(p.radius(b)));
+            let edge_pinned = p.inv_mass(a) <= 0.0 && p.inv_mass(b) <= 0.0;
+            let candidates = &mut self.candidates;
+            let (body_of, slot, outlines) = (&self.body_of, &self.slot, &self.outline);
+            self.grid.query(lo, hi, |entry| {
+                let i = entry.item as usize;
+                if !rule.admits(i, body_of, slot, outlines) || (edge_pinned && p.inv_mass(i) <= 0.0)
+                {
+                    return;
+                }
+                // Close enough, at the speed of the point relative to the edge's ends.
+                let ap = p.offset(a, i);
+                let t = if ab2 > 0.0 {
+                    (ap.dot(&ab) / ab2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let di = p.displacement(i);
+                let closing = (di - da).norm().max((di - db).norm()) * steps;
+                let reach = p.radius(i) + ra + closing + slack;
+                if (ap - ab * t).norm_squared() <= reach * reach {
+                    candidates.push(Candidate {
+                        point: i as u32,
+                        edge: e as u32,
+                        body: rule.body,
+                    });
+                }
+            });
+        }
+        self.candidates.sort_unstable_by_key(|c| (c.point, c.edge));
+        if self.asleep.any() {
+            self.drop_sleeping();
+        }
+        self.find_inside(p);
+    }
+
+    /// Which points edge `e` may meet.
+    fn rule(&self, e: usize) -> Rule {
+        let body = self.edge_body[e];
+        let b = body as usize;
+        let first = self.edge_start[b];
+        let ring = self.member_start[b + 1] - self.member_start[b];
+        Rule {
+            body,
+            a: self.edge_a[e],
+            b: self.edge_b[e],
+            outline: self.outline[b],
+            own: self.self_collision[b],
+            slot: e as u32 - first,
+            ring,
+        }
+    }
+
+    /// Gives every point inside a closed body, with none of its edges among its
+    /// candidates, the body's nearest edge.
+    fn find_inside(&mut self, p: &PointsMut<'_>) {
+        self.inside.clear();
+        for body in 0..self.len() {
+            if self.outline[body] != Outline::Closed {
+                continue;
+            }
+            let ring = &self.members
+                [self.member_start[body] as usize..self.member_start[body + 1] as usize];
+            let o = ring[0] as usize;
+            let origin = p.position(o);
+            let (mut lo, mut hi) = (Vec2::zeros(), Vec2::zeros());
+            for &i in ring {
+                let r = p.offset(o, i as usize);
+                lo = lo.inf(&r);
+                hi = hi.sup(&r);
+            }
+            let candidates = &self.candidates;
+            let inside = &mut self.inside;
+            let (edge_a, edge_b) = (&self.edge_a, &self.edge_b);
+            self.grid.query(origin + lo, origin + hi, |entry| {
+                let i = entry.item as usize;
+                let r = p.offset(o, i);
+                if self.body_of[i] == body as u32
+                    || r.x < lo.x
+                    || r.y < lo.y
+                    || r.x > hi.x
+                    || r.y > hi.y
+                {
+                    return;
+                }
+                // A point with a side of the body within its contact radius is met by that
+                // side; one deeper in than that, or with no side in reach, is looked at.
+                let from = candidates.partition_point(|c| c.point < i as u32);
+                let handled = candidates[from..]
+                    .iter()
+                    .take_while(|c| c.point == i as u32)
+                    .filter(|c| c.body == body as u32)
+                    .any(|c| {
+                        let (a, b) = (
+                            edge_a[c.edge as usize] as usize,
+                            edge_b[c.edge as usize] as usize,
+                        );
+                        let pr = probe(p, i, a, b);
+                        let radius = p.radius(i) + p.radius(a).max(p.radius(b));
+                        outward(pr.ab).is_none_or(|n| pr.delta.dot(&n) > -radius)
+                    });
+                if handled || !crosses_odd(ring.len(), |k| p.offset(i, ring[k] as usize)) {
+                    return;
+                }
+                // Inside, and far from every side: its nearest side is its way out.
+                let edges = self.edge_start[body] as usize..self.edge_start[body + 1] as usize;
+                let nearest = edges
+                    .map(|e| {
+                        let d = probe(p, i, self.edge_a[e] as usize, self.edge_b[e] as usize).dist;
+                        (d, e)
+                    })
+                    .min_by(|x, y| x.0.total_cmp(&y.0))
+                    .map(|(_, e)| e);
+                if let Some(e) = nearest {
+                    inside.push(Candidate {
+                        point: i as u32,
+                        edge: e as u32,
+                        body: body as u32,
+                    });
+                }
+            });
+        }
+        self.exit.clear();
+        if !self.inside.is_empty() {
+            self.candidates.extend_from_slice(&self.inside);
+            self.candidates.sort_unstable_by_key(|c| (c.point, c.edge));
+            self.candidates.dedup();
+        }
+        self.exit.resize(self.candidates.len(), false);
+        for c in &self.inside {
+            let key = (c.point, c.edge);
+            if let Ok(j) = self
+                .candidates
+                .binary_search_by_key(&key, |c| (c.point, c.edge))
+            {
+                self.exit[j] = true;
+            }
+        }
+    }
+
+    /// With some points asleep: drops the candidates whose points all sleep, and notes the
+    /// sleeping points an awake one reaches, to wake them.
+    fn drop_sleeping(&mut self) {
+        let (asleep, a, b) = (&self.asleep, &self.edge_a, &self.edge_b);
+        let disturbed = &mut self.disturbed;
+        self.candidates.retain(|c| {
+            let ends = [c.point, a[c.edge as usize], b[c.edge as usize]];
+            let sleeping = ends.map(|i| asleep.point(i as usize));
+            if sleeping.iter().all(|&s| s) {
+                return false;
+            }
+            if sleeping.iter().any(|&s| s) {
+                disturbed.extend(ends.iter().zip(sleeping).filter(|e| e.1).map(|e| *e.0));
+            }
+            true
+        });
+    }
+
+    /// Starts every candidate's contact afresh for a substep.
+    fn reset_touches(&mut self, p: &PointsMut<'_>, first: bool) {
+        self.touches.clear();
+        self.side.clear();
+        if first {
+            self.materials.clear();
+            self.touched.clear();
+            self.touched.resize(self.candidates.len(), false);
+            self.at.clear();
+            self.at.resize(self.candidates.len(), 0.0);
+        }
+        for (j, c) in self.candidates.iter().enumerate() {
+            let (i, a, b) = self.ends(j);
+            self.touches
+                .push(Touch::new(c.point, c.edge, 0.0, self.sliding.get(i)));
+            // The side of the edge the point starts the substep on, for open edges.
+            let ab = p.start_offset(a, b);
+            let ap = p.start_offset(a, i);
+            self.side.push(if ap.x * ab.y - ap.y * ab.x < 0.0 {
+                -1.0
+            } else {
+                1.0
+            });
+            if first {
+                let own = self.body_of[i] as usize;
+                self.materials
+                    .push(self.material[own].combine(&self.material[c.body as usize]));
+            }
+        }
+        // The live candidates: those that may touch, and every way out of a body.
+        self.live.clear();
+        for j in 0..self.candidates.len() {
+            if self.exit[j] || self.may_touch(p, j) {
+                self.live.push(j as u32);
+            }
+        }
+    }
+
+    /// Whether candidate `j` may touch during this substep: the points are where the
+    /// substep's motion takes them, so it may if they are within the contact radius and
+    /// the margin of each other, or the point is behind the edge.
+    fn may_touch(&self, p: &PointsMut<'_>, j: usize) -> bool {
+        let (c, (i, a, b)) = (self.candidates[j], self.ends(j));
+        let pr = probe(p, i, a, b);
+        let di = p.displacement(i);
+        let closing = (di - p.displacement(a))
+            .norm()
+            .max((di - p.displacement(b)).norm());
+        let reach = self.contact_radius(p, i, a, b, pr.t) + closing + self.margin;
+        if pr.dist < reach {
+            return true;
+        }
+        let behind = |side: f32| outward(pr.ab).is_some_and(|n| side * pr.delta.dot(&n) < reach);
+        match self.outline[c.body as usize] {
+            Outline::Closed => behind(1.0),
+            Outline::Open => pr.t > 0.0 && pr.t < 1.0 && behind(self.side[j]),
+            Outline::Points => false,
+        }
+    }
+
+    /// The inverse mass the solver gives point `i`: none while it sleeps.
+    #[inline]
+    fn weight(&self, p: &PointsMut<'_>, i: usize) -> f32 {
+        if self.asleep.point(i) {
+            0.0
+        } else {
+            p.inv_mass(i)
+        }
+    }
+
+    /// Resolves candidate `j` as a contact of `normal` and `depth` at edge parameter `t`,
+    /// shared among its three points by inverse mass.
+    #[inline]
+    fn resolve(
+        &mut self,
+        p: &mut PointsMut<'_>,
+        j: usize,
+        normal: Vec2,
+        depth: f32,
+        t: f32,
+        inv_dt: f32,
+    ) {
+        let (i, a, b) = self.ends(j);
+        let (wi, wa, wb) = (self.weight(p, i), self.weight(p, a), self.weight(p, b));
+        let (sa, sb) = (1.0 - t, t);
+        let w = wi + wa * sa * sa + wb * sb * sb;
+        let touch = &mut self.touches[j];
+        if w <= 0.0 {
+            touch.clear();
+            return;
+        }
+        let rel = p.displacement(i) - (p.displacement(a) * sa + p.displacement(b) * sb);
+        touch.weight = w;
+        touch.record(normal, depth, normal.dot(&rel), inv_dt);
+        self.at[j] = t;
+        if depth > 0.0 {
+            let fix = touch.correction(normal, depth, rel, &self.materials[j]) / w;
+            p.translate(i, fix * wi);
+            if a == b {
+                p.translate(a, fix * -wa);
+            } else {
+                p.translate(a, fix * (-wa * sa));
+                p.translate(b, fix * (-wb * sb));
+            }
+        }
+    }
+
+    #[inline]
+    fn contact_radius(&self, g: &impl Geometry, i: usize, a: usize, b: usize, t: f32) -> f32 {
+        (g.radius(i) + g.radius(a) * (1.0 - t) + g.radius(b) * t).max(self.skin)
+    }
+
+    /// The contact of candidate `j` now: its normal, depth (> 0 when penetrating) and
+    /// edge parameter, or `None` when the point is clear of the edge.
+    ///
+    /// A side of a closed body is one-sided: a point over its middle is pushed out along
+    /// its outward normal, from in front or from less than the contact radius behind (from
+    /// anywhere behind when the side is the point's way out); at a corner it is pushed away from the
+    /// corner if outside the side's line, and left to the next side if behind it, unless
+    /// this side is its way out. An open edge keeps the point on the side it began the
+    /// substep on; a loose point is a disc.
+    #[inline]
+    fn meet(&self, g: &impl Geometry, j: usize) -> Option<(Vec2, f32, f32)> {
+        let (c, (i, a, b)) = (self.candidates[j], self.ends(j));
+        let pr = probe(g, i, a, b);
+        let radius = self.contact_radius(g, i, a, b, pr.t);
+        let interior = pr.t > 0.0 && pr.t < 1.0;
+        match (self.outline[c.body as usize], outward(pr.ab)) {
+            (Outline::Closed, Some(n)) => {
+                let s = pr.delta.dot(&n);
+                if interior {
+                    // Far behind a side that is not the way out is outside the body, past
+                    // a thin part of it: that side must not pull the point through.
+                    let near = s < radius && (self.exit[j] || s > -radius);
+                    return near.then_some((n, radius - s, pr.t));
+                }
+                if s < 0.0 {
+                    // Behind the side's line, past its end: inside near the corner.
+                    return self.exit[j].then(|| {
+                        let out = try_unit(-pr.delta).unwrap_or(n);
+                        (out, radius + pr.dist, pr.t)
+                    });
+                }
+            }
+            (Outline::Open, Some(n)) if interior => {
+                let side = self.side[j];
+                let s = side * pr.delta.dot(&n);
+                return (s < radius).then_some((n * side, radius - s, pr.t));
+            }
+            _ => {}
+        }
+        if pr.dist >= radius {
+            return None;
+        }
+        let normal = try_unit(pr.delta)
+            .or_else(|| outward(pr.ab).map(|n| n * self.side[j]))
+            .unwrap_or(Vec2::new(0.0, 1.0));
+        Some((normal, radius - pr.dist, pr.t))
+    }
+
+    /// The deepest penetration among the live candidates now, in m.
+    fn deepest(&self, g: &impl Geometry) -> f32 {
+        self.live
+            .iter()
+            .filter_map(|&j| self.meet(g, j as usize))
+            .fold(0.0f32, |worst, (_, depth, _)| worst.max(depth))
+    }
+
+    /// The pairs of bodies that touched, from the log, at the end of a step.
+    fn list_touching(&mut self) {
+        self.pairs.clear();
+        for c in self.log.all() {
+            let (x, y) = (self.body_of[c.point as usize], c.collider);
+            self.pairs.push(Touching {
+                first: x.min(y),
+                second: x.max(y),
+                force: c.force,
+                contacts: 1,
+            });
+        }
+        self.pairs.sort_unstable_by_key(|t| (t.first, t.second));
+        self.pairs.dedup_by(|later, kept| {
+            let same = (later.first, later.second) == (kept.first, kept.second);
+            if same {
+                kept.force += later.force;
+                kept.contacts += later.contacts;
+            }
+            same
+        });
+    }
+
+    /// The point that stands for point `i` in the couplings: its body's first point, or
+    /// itself if it is loose.
+    fn representative(&self, i: u32) -> u32 {
+        let b = self.body_of[i as usize] as usize;
+        if self.outline[b] == Outline::Points {
+            i
+        } else {
+            self.members[self.member_start[b] as usize]
+        }
+    }
+}
+
+/// Which points an edge may meet.
+struct Rule {
+    body: u32,
+    a: u32,
+    b: u32,
+    outline: Outline,
+    own: bool,
+    /// The edge's place on its body's outline, and the outline's length.
+    slot: u32,
+    ring: u32,
+}
+
+impl Rule {
+    /// Whether point `i` may meet the edge, given every point's body and place on it and
+    /// every body's outline.
+    #[inline]
+    fn admits(&self, i: usize, body_of: &[u32], slot: &[u32], outlines: &[Outline]) -> bool {
+        let (bi, i32_) = (body_of[i], i as u32);
+        if i32_ == self.a || i32_ == self.b {
+            return false;
+        }
+        if self.outline == Outline::Points {
+            // Two loose points meet once: the lower through the higher's "edge".
+            return outlines[bi as usize] == Outline::Points
+                && i32_ < self.a
+                && (bi != self.body || self.own);
+        }
+        if bi != self.body {
+            return true;
+        }
+        if !self.own {
+            return false;
+        }
+        // Skip the edges of the point's neighbours: slots slot - 1 ..= slot + 2.
+        let s = slot[i];
+        let d = if self.outline == Outline::Closed {
+            (s + self.ring - self.slot) % self.ring
+        } else {
+            s.wrapping_sub(self.slot)
+        };
+        let near = d <= 2
+            || (self.outline == Outline::Closed && d == self.ring - 1)
+            || (self.outline == Outline::Open && d == u32::MAX);
+        !near
+    }
+}
+
+/// `v / |v|`, or `None` for a vector of no length.
+#[inline]
+fn try_unit(v: Vec2) -> Option<Vec2> {
+    let len = v.norm();
+    (len > f32::MIN_POSITIVE && len.is_finite()).then(|| v / len)
+}
+
+/// Whether a ray from the origin along +x crosses the closed ring of `n` vertices (given
+/// relative to the ray's start by `vertex`) an odd number of times.
+fn crosses_odd(n: usize, vertex: impl Fn(usize) -> Vec2) -> bool {
+    let mut odd = false;
+    let mut prev = vertex(n - 1);
+    for k in 0..n {
+        let v = vertex(k);
+        if (v.y > 0.0) != (prev.y > 0.0) {
+            // Where the side crosses y = 0.
+            let x = prev.x + (v.x - prev.x) * (-prev.y / (v.y - prev.y));
+            if x > 0.0 {
+                odd = !odd;
+            }
+        }
+        prev = v;
+    }
+    odd
+}
+
+impl Stage for Bodies {
+    fn name(&self) -> &str {
+        "bodies"
+    }
+
+    fn phase(&self) -> Phase {
+        Phase::Contact
+    }
+
+    /// Work there is when two bodies could meet, or one could meet itself.
+    fn has_work(&self) -> bool {
+        self.len() >= 2 || self.self_collision.iter().any(|&s| s)
+    }
+
+    fn validate(&self, point_count: usize) -> Result<(), CoreError> {
+        verlet_core::check_indices(
+            "bodies",
+            self.members.iter().map(|&i| i as usize),
+            point_count,
+        )
+    }
+
+    /// Joins the bodies that touch (each body by its first point; loose points one by
+    /// one).
+    fn couple(&self, couplings: &mut Couplings) -> bool {
+        for &(a, b) in &self.joined {
+            couplings.join(a as usize, b as usize);
+        }
+        true
+    }
+
+    fn recouple(&mut self) -> bool {
+        let mut grew = false;
+        for (j, c) in self.candidates.iter().enumerate() {
+            if !self.touched[j] {
+                continue;
+            }
+            let key = self.pair_key(c);
+            if self.joined.binary_search(&key).is_err() {
+                grew = true;
+                break;
+            }
+        }
+        if !grew {
+            return false;
+        }
+        // Joined from now on: every pair near enough to be a candidate, and the pairs of
+        // sleeping points, which the step no longer looks at, as they were.
+        self.near.clear();
+        for c in &self.candidates {
+            let key = self.pair_key(c);
+            self.near.push(key);
+        }
+        let asleep = &self.asleep;
+        self.near.extend(
+            self.joined
+                .iter()
+                .filter(|(a, b)| asleep.point(*a as usize) && asleep.point(*b as usize)),
+        );
+        self.near.sort_unstable();
+        self.near.dedup();
+        std::mem::swap(&mut self.joined, &mut self.near);
+        true
+    }
+
+    fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
+        self.asleep.set(sleeping);
+        self.log.set_sleeping(&self.asleep);
+    }
+
+    fn take_edit(&mut self, wake: &mut dyn FnMut(usize)) -> Edit {
+        self.edits.take(wake)
+    }
+
+    fn take_disturbed(&mut self, wake: &mut dyn FnMut(usize)) {
+        for &i in &self.disturbed {
+            wake(i as usize);
+        }
+        self.disturbed.clear();
+    }
+
+    fn begin_substep(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
+        self.log.begin_substep(ctx.substep);
+        self.sliding.resize(points.len());
+        if self.body_of.len() < points.len() {
+            self.body_of.resize(points.len(), NONE);
+            self.slot.resize(points.len(), 0);
+        }
+        let first = ctx.substep == 0 || self.touched.len() != self.candidates.len();
+        if first {
+            self.find_candidates(points, ctx);
+        }
+        self.reset_touches(points, first);
+    }
+
+    fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
+        for k in 0..self.live.len() {
+            let j = self.live[k] as usize;
+            match self.meet(&*points, j) {
+                Some((normal, mut depth, t)) => {
+                    if self.exit[j] {
+                        // Out of a body at no more than the push speed.
+                        depth = depth.min(self.push_speed * ctx.dt / ctx.iterations as f32);
+                    }
+                    self.resolve(points, j, normal, depth, t, ctx.inv_dt)
+                }
+                None => self.touches[j].clear(),
+            }
+        }
+    }
+
+    fn end_substep(&mut self, v: &mut VelocitiesMut<'_>, ctx: &StepContext) {
+        for &j in &self.live {
+            let j = j as usize;
+            let touch = &self.touches[j];
+            if !touch.touched() {
+                continue;
+            }
+            self.touched[j] = true;
+            let (i, a, b) = self.ends(j);
+            let w = |k: usize| {
+                if self.asleep.point(k) {
+                    0.0
+                } else {
+                    v.inv_mass(k)
+                }
+            };
+            let (wi, wa, wb) = (w(i), w(a), w(b));
+            let t = self.at[j];
+            let (sa, sb) = (1.0 - t, t);
+            let sum = wi + wa * sa * sa + wb * sb * sb;
+            if sum <= 0.0 {
+                continue;
+            }
+            let n = touch.normal();
+            let (vi, va, vb) = (v.velocity(i), v.velocity(a), v.velocity(b));
+            let vn = n.dot(&(vi - (va * sa + vb * sb)));
+            if let Some(dv) = touch.bounce(vn, &self.materials[j]) {
+                let fix = n * (dv / sum);
+                v.set_velocity(i, vi + fix * wi);
+                if a == b {
+                    v.set_velocity(a, va - fix * wa);
+                } else {
+                    v.set_velocity(a, va - fix * (wa * sa));
+                    v.set_velocity(b, vb - fix * (wb * sb));
+                }
+            }
+        }
+        self.sliding.update(&self.touches);
+        let edge_body = &self.edge_body;
+        self.log.end_substep(
+            &self.touches,
+            |e| edge_body[e as usize],
+            ctx.dt,
+            ctx.frame_dt,
+        );
+        if ctx.substep + 1 == ctx.substeps {
+            self.list_touching();
+        }
+    }
+
+    /// The deepest penetration of a point into another body now, in m.
+    fn residual(&self, points: &PointsMut<'_>) -> Option<f32> {
+        Some(self.deepest(points))
+    }
+
+    /// The deepest penetration of a point into another body (or its own, colliding with
+    /// itself) among the step's candidates, in m.
+    fn max_error(&self, points: &PointSlices<'_>) -> Option<f32> {
+        Some(self.deepest(points))
+    }
+}
+
+impl Bodies {
+    /// The point of candidate `j` and the two ends of its edge.
+    #[inline]
+    fn ends(&self, j: usize) -> (usize, usize, usize) {
+        let c = self.candidates[j];
+        let e = c.edge as usize;
+        (
+            c.point as usize,
+            self.edge_a[e] as usize,
+            self.edge_b[e] as usize,
+        )
+    }
+
+    #[inline]
+    fn pair_key(&self, c: &Candidate) -> (u32, u32) {
+        let x = self.representative(c.point);
+        let y = self.representative(self.edge_a[c.edge as usize]);
+        (x.min(y), x.max(y))
+    }
+}

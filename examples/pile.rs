@@ -1,0 +1,117 @@
+//! A pile of jelly: 100 blobs of 32 points dropped into a box, where they land on each
+//! other, squash and settle.
+//!
+//! Each blob is a ring of points held by compliant perimeter links and an incompressible
+//! area, and is a closed body of the body-contact stage, so the blobs push on each other
+//! instead of passing through. The world runs at its defaults (8 substeps of 2 iterations,
+//! one thread); the links use the coloured solver, as resting blobs need (the default
+//! sweeps a free ring's links in order, and that order's bias rolls a blob along a floor
+//! with friction). Prints, for every second of simulated time: the mean and worst time per
+//! frame, the deepest penetration of a point into another body, how many points lie inside
+//! another body, and the worst area error of any blob.
+//!
+//! `cargo run --release --example pile`
+
+use std::time::Instant;
+
+use verlet::prelude::*;
+
+const COLUMNS: usize = 10;
+const ROWS: usize = 10;
+const RADIUS: f32 = 0.25;
+const POINTS: usize = 32;
+const POINT_RADIUS: f32 = 0.02;
+const SPACING: f32 = 0.6;
+
+fn main() -> Result<(), WorldError> {
+    let mut world = World::new(WorldConfig::default())?;
+    world.set_profiling(true); // the stats' worst penetration per stage
+    let layers = Layers::add(&mut world, Projection::Xpbd)?;
+    world.edit_stage(layers.links, |d, _| d.set_solver(LinkSolver::Coloured))?;
+    let walls = Material::default().with_friction(0.4, 0.3)?;
+    let width = COLUMNS as f32 * SPACING;
+    layers.add_ground(&mut world, 0.0, walls)?;
+    world.edit_stage(layers.planes, |p, _| {
+        p.add(Plane::new(vec2(1.0, 0.0), vec2(0.0, 0.0))?, walls);
+        p.add(Plane::new(vec2(-1.0, 0.0), vec2(width, 0.0))?, walls);
+        Ok::<_, WorldError>(())
+    })?;
+    let jelly = Material::default().with_friction(0.5, 0.4)?;
+    let mut blobs = Vec::new();
+    for k in 0..COLUMNS * ROWS {
+        let (column, row) = (k % COLUMNS, k / COLUMNS);
+        // Every other row shifted by a quarter spacing, so the columns do not stack.
+        let shift = if row % 2 == 0 { 0.25 } else { 0.75 } * SPACING;
+        let centre = vec2(column as f32 * SPACING + shift, 0.5 + row as f32 * SPACING);
+        let spec = BlobSpec {
+            point_radius: POINT_RADIUS,
+            ..BlobSpec::new(centre, RADIUS, POINTS)
+        };
+        let blob = scene::blob(&mut world, layers.links, layers.areas, &spec)?;
+        layers.add_body(&mut world, Outline::Closed, blob.points.clone(), jelly)?;
+        blobs.push(blob);
+    }
+
+    println!(
+        "{} blobs of {POINTS} points (r = {RADIUS} m, point radius {POINT_RADIUS} m) dropped into a box {width} m wide",
+        blobs.len()
+    );
+    println!(
+        "at the defaults: {} substeps x {} iterations, 60 Hz, one thread\n",
+        world.config().substeps,
+        world.config().iterations
+    );
+    println!(
+        "{:>5} {:>14} {:>14} {:>16} {:>8} {:>14}",
+        "t (s)", "mean frame", "worst frame", "penetration", "inside", "worst area"
+    );
+    let dt = 1.0 / 60.0;
+    let (mut sum, mut worst, mut frames) = (0.0f64, 0.0f64, 0u32);
+    for frame in 1..=600 {
+        let started = Instant::now();
+        world.step(dt)?;
+        let took = started.elapsed().as_secs_f64();
+        sum += took;
+        worst = worst.max(took);
+        frames += 1;
+        if frame % 60 != 0 {
+            continue;
+        }
+        let penetration = world
+            .stats()
+            .stage("bodies")
+            .and_then(|s| s.max_error)
+            .unwrap_or(0.0);
+        let bodies = world.stage(layers.bodies)?;
+        let areas = world.stage(layers.areas)?;
+        let points = world.points();
+        let mut inside = 0;
+        for (k, blob) in blobs.iter().enumerate() {
+            for i in blob.points.clone() {
+                let p = points.position(i).expect("a blob's point");
+                let within = (0..blobs.len())
+                    .filter(|&other| other != k)
+                    .any(|other| bodies.contains(points, other, p) == Some(true));
+                inside += usize::from(within);
+            }
+        }
+        let area_error = blobs
+            .iter()
+            .map(|b| {
+                let target = areas.target_area(b.area).expect("a blob's area");
+                (areas.area(points, b.area).expect("a blob's area") / target - 1.0).abs()
+            })
+            .fold(0.0f32, f32::max);
+        println!(
+            "{:>5.0} {:>11.3} ms {:>11.3} ms {:>13.2} mm {:>8} {:>13.4} %",
+            world.time(),
+            sum / frames as f64 * 1e3,
+            worst * 1e3,
+            penetration * 1e3,
+            inside,
+            area_error * 100.0
+        );
+        (sum, worst, frames) = (0.0, 0.0, 0);
+    }
+    Ok(())
+}
