@@ -103,7 +103,8 @@ impl Islands {
     ///
     /// An island with exactly the points of an island before keeps its clock and its
     /// sleep; every other island starts awake. Building allocates its tables anew: it runs
-    /// only after points were added or stages added or edited, never in a steady step.
+    /// only after points were added, stages added or edited, or bodies met (a contact stage
+    /// asked, [`verlet_core::Stage::recouple`]): never in a steady step.
     pub fn build(&mut self, points: usize, couple: impl FnOnce(&mut Couplings)) {
         self.stale = false;
         self.couplings.reset(points);
