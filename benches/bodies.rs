@@ -46,9 +46,7 @@ fn pile(count: usize) -> World {
             point_radius: 0.02,
             ..BlobSpec::new(centre, 0.25, 32)
         };
-        let blob = scene::blob(&mut w, l.links, l.areas, &spec).unwrap();
-        l.add_body(&mut w, Outline::Closed, blob.points, jelly)
-            .unwrap();
+        l.add_blob_body(&mut w, &spec, jelly).unwrap();
     }
     w.set_profiling(false);
     for _ in 0..120 {

@@ -47,9 +47,7 @@ fn main() -> Result<(), WorldError> {
             point_radius: POINT_RADIUS,
             ..BlobSpec::new(centre, RADIUS, POINTS)
         };
-        let blob = scene::blob(&mut world, layers.links, layers.areas, &spec)?;
-        layers.add_body(&mut world, Outline::Closed, blob.points.clone(), jelly)?;
-        blobs.push(blob);
+        blobs.push(layers.add_blob_body(&mut world, &spec, jelly)?);
     }
 
     println!(

@@ -46,10 +46,7 @@ fn blob(w: &mut World, l: &Layers, centre: Vec2, material: Material) -> scene::B
         point_radius: 0.02,
         ..BlobSpec::new(centre, 0.25, 32)
     };
-    let b = scene::blob(w, l.links, l.areas, &spec).unwrap();
-    l.add_body(w, Outline::Closed, b.points.clone(), material)
-        .unwrap();
-    b
+    l.add_blob_body(w, &spec, material).unwrap()
 }
 
 fn centroid(w: &World, points: &Range<usize>) -> Vec2 {

@@ -361,3 +361,46 @@ fn a_batch_refused_by_one_world_steps_none() {
     assert_eq!(before, after);
     assert!(worlds.iter().all(|w| w.stats().steps == 0));
 }
+
+/// 1,100 blobs (35,200 points, enough for the world to step on threads) packed a little
+/// tighter than they fit, so every one presses on its neighbours from the first step.
+fn packed_blobs(threads: u32) -> (World, Layers) {
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
+    l.add_ground(&mut w, 0.0, Material::default()).unwrap();
+    let jelly = Material::default().with_friction(0.5, 0.4).unwrap();
+    for k in 0..1_100 {
+        let centre = vec2((k % 100) as f32 * 0.52, 0.27 + (k / 100) as f32 * 0.52);
+        let spec = BlobSpec {
+            point_radius: 0.02,
+            ..BlobSpec::new(centre, 0.25, 32)
+        };
+        l.add_blob_body(&mut w, &spec, jelly).unwrap();
+    }
+    w.set_threads(threads).unwrap();
+    (w, l)
+}
+
+#[test]
+fn body_contacts_give_the_same_bits_on_any_number_of_threads() {
+    const {
+        assert!(
+            1_100 * 32 >= verlet::world::PARALLEL_MIN_POINTS
+                && 1_100 * 32 >= verlet::collide::body::PARALLEL_MIN_EDGES
+        )
+    };
+    let run = |threads| {
+        let (mut w, l) = packed_blobs(threads);
+        for _ in 0..10 {
+            w.step(1.0 / 60.0).unwrap();
+        }
+        let touching = w.stage(l.bodies).unwrap().touching().len();
+        (bits(&w), touching)
+    };
+    let (one, touching) = run(1);
+    assert!(
+        touching > 1_000,
+        "the blobs press on each other: {touching} pairs"
+    );
+    assert!(one == run(2).0, "two threads changed the bits");
+}

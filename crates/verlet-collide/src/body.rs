@@ -46,7 +46,10 @@
 //! and keeps the points close enough to touch it before the step ends at the speed they
 //! close on it. Each pair is found once, and the pairs are sorted by point, so the same
 //! scene gives the same pairs in the same order. The cost is linear in the points and
-//! edges, whatever the number of bodies.
+//! edges, whatever the number of bodies. From [`PARALLEL_MIN_EDGES`] edges on (with the
+//! `parallel` feature) the edges' queries are shared among the step's threads, each run of
+//! edges into a list of its own, joined in order before the sort: the same bits on any
+//! number of threads.
 //!
 //! Each substep then keeps the pairs within reach of touching during it (the contact
 //! radius, the pair's closing motion and the margin), and its iterations resolve those
@@ -77,7 +80,7 @@
 //! ([`Stage::take_disturbed`]), and until it wakes treats it as immovable.
 
 use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
-use verlet_core::math::{cross, perp};
+use verlet_core::math::cross;
 use verlet_core::{
     CoreError, Phase, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
 };
@@ -91,6 +94,10 @@ use crate::{DEFAULT_MARGIN, DEFAULT_SKIN, check_distance};
 /// The default speed (m/s) at which a point found deep inside a body is moved out
 /// ([`Bodies::with_push_speed`]).
 pub const DEFAULT_PUSH_SPEED: f32 = 3.0;
+
+/// The edges' queries are shared among the step's threads from this many edges on.
+#[cfg(feature = "parallel")]
+pub const PARALLEL_MIN_EDGES: usize = 4096;
 
 /// No body: the body of a point no body holds.
 const NONE: u32 = u32::MAX;
@@ -141,17 +148,59 @@ struct Candidate {
     body: u32,
 }
 
-/// What the geometry of a point and an edge is now.
+/// What the geometry of a point and an edge is now. Square roots are taken only where
+/// they are needed: a contact over a side's middle needs the side's length, one at a
+/// corner the point's distance.
 #[derive(Debug, Clone, Copy)]
 struct Probe {
     /// The parameter of the nearest point `q` of the edge, in [0, 1].
     t: f32,
     /// `p - q` (m).
     delta: Vec2,
-    /// `|p - q|` (m).
-    dist: f32,
-    /// `b - a` (m).
+    /// `|p - q|^2` (m^2).
+    dist2: f32,
+    /// `b - a` (m), and its length squared.
     ab: Vec2,
+    l2: f32,
+}
+
+impl Probe {
+    /// `|p - q|` (m).
+    #[inline]
+    fn dist(&self) -> f32 {
+        self.dist2.sqrt()
+    }
+
+    /// Whether `q` is inside the edge rather than at an end.
+    #[inline]
+    fn interior(&self) -> bool {
+        self.t > 0.0 && self.t < 1.0
+    }
+
+    /// `delta` along the edge's clockwise perpendicular, times the edge's length: the
+    /// signed distance from the edge's line (positive on a closed ring's outside), unscaled.
+    #[inline]
+    fn across(&self) -> f32 {
+        self.delta.x * self.ab.y - self.delta.y * self.ab.x
+    }
+
+    /// The outward unit normal of the edge as a side of a counter-clockwise ring (the
+    /// clockwise perpendicular), or `None` for an edge of no length.
+    #[inline]
+    fn outward(&self) -> Option<Vec2> {
+        (self.l2 > f32::MIN_POSITIVE).then(|| {
+            let inv = 1.0 / self.l2.sqrt();
+            Vec2::new(self.ab.y * inv, -self.ab.x * inv)
+        })
+    }
+
+    /// Whether the point is less than `reach` in front of the edge's line, on the side
+    /// `side` (+1 outward, -1 inward), or anywhere behind it.
+    #[inline]
+    fn within_line(&self, side: f32, reach: f32) -> bool {
+        let s = side * self.across();
+        s < 0.0 || s * s < reach * reach * self.l2
+    }
 }
 
 /// Relative positions and radii, from the solver's view or from committed slices.
@@ -197,17 +246,10 @@ fn probe(g: &impl Geometry, i: usize, a: usize, b: usize) -> Probe {
     Probe {
         t,
         delta,
-        dist: delta.norm(),
+        dist2: delta.norm_squared(),
         ab,
+        l2,
     }
-}
-
-/// The outward unit normal of the side `ab` of a counter-clockwise ring (clockwise
-/// perpendicular), or `None` for a side of no length.
-#[inline]
-fn outward(ab: Vec2) -> Option<Vec2> {
-    let len = ab.norm();
-    (len > f32::MIN_POSITIVE).then(|| -perp(ab) / len)
 }
 
 /// Soft bodies colliding with each other (and themselves): one stage for all of them.
@@ -271,6 +313,9 @@ pub struct Bodies {
     candidates: Vec<Candidate>,
     /// Scratch: candidates found inside a closed body, before they join the rest.
     inside: Vec<Candidate>,
+    /// Scratch: each thread's candidates, while the edges' queries are shared out.
+    #[cfg(feature = "parallel")]
+    shards: Vec<Vec<Candidate>>,
     /// Per candidate: the contact's state, the material it mixes, the side of an open
     /// edge the point was on at the start of the substep (+1 or -1), the edge parameter
     /// of its last contact, and whether it touched during the step.
@@ -319,6 +364,8 @@ impl Default for Bodies {
             boxes: Vec::new(),
             candidates: Vec::new(),
             inside: Vec::new(),
+            #[cfg(feature = "parallel")]
+            shards: Vec::new(),
             touches: Vec::new(),
             materials: Vec::new(),
             side: Vec::new(),
@@ -648,48 +695,84 @@ impl Bodies {
             widest,
         );
 
-        for e in 0..self.edge_a.len() {
-            let (a, b) = (self.edge_a[e] as usize, self.edge_b[e] as usize);
-            let ((ca, ha), (cb, hb)) = (self.boxes[a], self.boxes[b]);
-            let s = Vec2::new(slack, slack);
-            let lo = (ca - ha).inf(&(cb - hb)) - s;
-            let hi = (ca + ha).sup(&(cb + hb)) + s;
-            let rule = self.rule(e);
-            let (ab, da, db) = (p.offset(a, b), p.displacement(a), p.displacement(b));
-            let (ab2, ra) = (ab.norm_squared(), p.radius(a).max(p.radius(b)));
-            let edge_pinned = p.inv_mass(a) <= 0.0 && p.inv_mass(b) <= 0.0;
-            let candidates = &mut self.candidates;
-            let (body_of, slot, outlines) = (&self.body_of, &self.slot, &self.outline);
-            self.grid.query(lo, hi, |entry| {
-                let i = entry.item as usize;
-                if !rule.admits(i, body_of, slot, outlines) || (edge_pinned && p.inv_mass(i) <= 0.0)
-                {
-                    return;
-                }
-                // Close enough, at the speed of the point relative to the edge's ends.
-                let ap = p.offset(a, i);
-                let t = if ab2 > 0.0 {
-                    (ap.dot(&ab) / ab2).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let di = p.displacement(i);
-                let closing = (di - da).norm().max((di - db).norm()) * steps;
-                let reach = p.radius(i) + ra + closing + slack;
-                if (ap - ab * t).norm_squared() <= reach * reach {
-                    candidates.push(Candidate {
-                        point: i as u32,
-                        edge: e as u32,
-                        body: rule.body,
-                    });
+        let mut found = std::mem::take(&mut self.candidates);
+        let edges = self.edge_a.len();
+        #[cfg(feature = "parallel")]
+        if ctx.threads > 1 && edges >= PARALLEL_MIN_EDGES {
+            // The edges in as many runs as threads, each run's pairs in a list of its own;
+            // the lists are joined in order and sorted, so the pairs are the same bits on
+            // any number of threads.
+            use rayon::prelude::*;
+            let threads = ctx.threads as usize;
+            let mut shards = std::mem::take(&mut self.shards);
+            shards.resize_with(threads, Vec::new);
+            let per = edges.div_ceil(threads);
+            let this = &*self;
+            shards.par_iter_mut().enumerate().for_each(|(m, shard)| {
+                shard.clear();
+                for e in (m * per).min(edges)..((m + 1) * per).min(edges) {
+                    this.query_edge(p, e, steps, shard);
                 }
             });
+            for shard in &shards {
+                found.extend_from_slice(shard);
+            }
+            self.shards = shards;
+        } else {
+            for e in 0..edges {
+                self.query_edge(p, e, steps, &mut found);
+            }
         }
+        #[cfg(not(feature = "parallel"))]
+        for e in 0..edges {
+            self.query_edge(p, e, steps, &mut found);
+        }
+        self.candidates = found;
         self.candidates.sort_unstable_by_key(|c| (c.point, c.edge));
         if self.asleep.any() {
             self.drop_sleeping();
         }
         self.find_inside(p);
+    }
+
+    /// Adds to `out` every point that may touch edge `e` before the step ends, `steps`
+    /// substeps from now.
+    #[inline]
+    fn query_edge(&self, p: &PointsMut<'_>, e: usize, steps: f32, out: &mut Vec<Candidate>) {
+        let slack = self.margin + self.skin;
+        let (a, b) = (self.edge_a[e] as usize, self.edge_b[e] as usize);
+        let ((ca, ha), (cb, hb)) = (self.boxes[a], self.boxes[b]);
+        let s = Vec2::new(slack, slack);
+        let lo = (ca - ha).inf(&(cb - hb)) - s;
+        let hi = (ca + ha).sup(&(cb + hb)) + s;
+        let rule = self.rule(e);
+        let (ab, da, db) = (p.offset(a, b), p.displacement(a), p.displacement(b));
+        let (ab2, ra) = (ab.norm_squared(), p.radius(a).max(p.radius(b)));
+        let edge_pinned = p.inv_mass(a) <= 0.0 && p.inv_mass(b) <= 0.0;
+        let (body_of, slot, outlines) = (&self.body_of, &self.slot, &self.outline);
+        self.grid.query(lo, hi, |entry| {
+            let i = entry.item as usize;
+            if !rule.admits(i, body_of, slot, outlines) || (edge_pinned && p.inv_mass(i) <= 0.0) {
+                return;
+            }
+            // Close enough, at the speed of the point relative to the edge's ends.
+            let ap = p.offset(a, i);
+            let t = if ab2 > 0.0 {
+                (ap.dot(&ab) / ab2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let di = p.displacement(i);
+            let closing = (di - da).norm_squared().max((di - db).norm_squared());
+            let reach = p.radius(i) + ra + closing.sqrt() * steps + slack;
+            if (ap - ab * t).norm_squared() <= reach * reach {
+                out.push(Candidate {
+                    point: i as u32,
+                    edge: e as u32,
+                    body: rule.body,
+                });
+            }
+        });
     }
 
     /// Which points edge `e` may meet.
@@ -755,7 +838,7 @@ impl Bodies {
                         );
                         let pr = probe(p, i, a, b);
                         let radius = p.radius(i) + p.radius(a).max(p.radius(b));
-                        outward(pr.ab).is_none_or(|n| pr.delta.dot(&n) > -radius)
+                        pr.outward().is_none_or(|n| pr.delta.dot(&n) > -radius)
                     });
                 if handled || !crosses_odd(ring.len(), |k| p.offset(i, ring[k] as usize)) {
                     return;
@@ -764,7 +847,7 @@ impl Bodies {
                 let edges = self.edge_start[body] as usize..self.edge_start[body + 1] as usize;
                 let nearest = edges
                     .map(|e| {
-                        let d = probe(p, i, self.edge_a[e] as usize, self.edge_b[e] as usize).dist;
+                        let d = probe(p, i, self.edge_a[e] as usize, self.edge_b[e] as usize).dist2;
                         (d, e)
                     })
                     .min_by(|x, y| x.0.total_cmp(&y.0))
@@ -859,17 +942,17 @@ impl Bodies {
         let (c, (i, a, b)) = (self.candidates[j], self.ends(j));
         let pr = probe(p, i, a, b);
         let di = p.displacement(i);
-        let closing = (di - p.displacement(a))
-            .norm()
-            .max((di - p.displacement(b)).norm());
-        let reach = self.contact_radius(p, i, a, b, pr.t) + closing + self.margin;
-        if pr.dist < reach {
+        let closing2 = (di - p.displacement(a))
+            .norm_squared()
+            .max((di - p.displacement(b)).norm_squared());
+        let reach = self.contact_radius(p, i, a, b, pr.t) + closing2.sqrt() + self.margin;
+        if pr.dist2 < reach * reach {
             return true;
         }
-        let behind = |side: f32| outward(pr.ab).is_some_and(|n| side * pr.delta.dot(&n) < reach);
+        let lined = pr.l2 > f32::MIN_POSITIVE;
         match self.outline[c.body as usize] {
-            Outline::Closed => behind(1.0),
-            Outline::Open => pr.t > 0.0 && pr.t < 1.0 && behind(self.side[j]),
+            Outline::Closed => lined && pr.within_line(1.0, reach),
+            Outline::Open => lined && pr.interior() && pr.within_line(self.side[j], reach),
             Outline::Points => false,
         }
     }
@@ -940,38 +1023,39 @@ impl Bodies {
         let (c, (i, a, b)) = (self.candidates[j], self.ends(j));
         let pr = probe(g, i, a, b);
         let radius = self.contact_radius(g, i, a, b, pr.t);
-        let interior = pr.t > 0.0 && pr.t < 1.0;
-        match (self.outline[c.body as usize], outward(pr.ab)) {
-            (Outline::Closed, Some(n)) => {
-                let s = pr.delta.dot(&n);
-                if interior {
-                    // Far behind a side that is not the way out is outside the body, past
-                    // a thin part of it: that side must not pull the point through.
-                    let near = s < radius && (self.exit[j] || s > -radius);
-                    return near.then_some((n, radius - s, pr.t));
-                }
-                if s < 0.0 {
-                    // Behind the side's line, past its end: inside near the corner.
-                    return self.exit[j].then(|| {
-                        let out = try_unit(-pr.delta).unwrap_or(n);
-                        (out, radius + pr.dist, pr.t)
-                    });
-                }
+        let interior = pr.interior();
+        let outline = self.outline[c.body as usize];
+        if outline != Outline::Points
+            && let Some(n) = pr.outward()
+        {
+            let side = if outline == Outline::Closed {
+                1.0
+            } else {
+                self.side[j]
+            };
+            let s = side * pr.delta.dot(&n);
+            if interior {
+                // Far behind a closed side that is not the way out is outside the body,
+                // past a thin part of it: that side must not pull the point through.
+                let near = s < radius && (outline == Outline::Open || self.exit[j] || s > -radius);
+                return near.then_some((n * side, radius - s, pr.t));
             }
-            (Outline::Open, Some(n)) if interior => {
-                let side = self.side[j];
-                let s = side * pr.delta.dot(&n);
-                return (s < radius).then_some((n * side, radius - s, pr.t));
+            if outline == Outline::Closed && s < 0.0 {
+                // Behind the side's line, past its end: inside near the corner.
+                return self.exit[j].then(|| {
+                    let out = try_unit(-pr.delta).unwrap_or(n);
+                    (out, radius + pr.dist(), pr.t)
+                });
             }
-            _ => {}
         }
-        if pr.dist >= radius {
+        if pr.dist2 >= radius * radius {
             return None;
         }
+        let dist = pr.dist();
         let normal = try_unit(pr.delta)
-            .or_else(|| outward(pr.ab).map(|n| n * self.side[j]))
+            .or_else(|| pr.outward().map(|n| n * self.side[j]))
             .unwrap_or(Vec2::new(0.0, 1.0));
-        Some((normal, radius - pr.dist, pr.t))
+        Some((normal, radius - dist, pr.t))
     }
 
     /// The deepest penetration among the live candidates now, in m.

@@ -609,6 +609,27 @@ impl Layers {
         })
     }
 
+    /// Builds a blob ([`blob`]) into these layers' links and areas and makes its ring a
+    /// closed body of [`Layers::bodies`] with `material`, so it collides with the other
+    /// bodies: one of a pile of jelly.
+    pub fn add_blob_body(
+        &self,
+        world: &mut World,
+        spec: &BlobSpec,
+        material: verlet_collide::Material,
+    ) -> Result<Blob, WorldError> {
+        let built = blob(world, self.links, self.areas, spec)?;
+        // A ring the builder just made is counter-clockwise and in no body: the stage
+        // takes it.
+        self.add_body(
+            world,
+            verlet_collide::Outline::Closed,
+            built.points.clone(),
+            material,
+        )?;
+        Ok(built)
+    }
+
     /// Makes the points `points` (in outline order) a body that collides with the other
     /// bodies, with `material`; returns its index in [`Layers::bodies`]. A blob is
     /// `Outline::Closed` over `blob.points`, a rope `Outline::Open` over `rope.points`.
