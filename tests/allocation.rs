@@ -118,6 +118,46 @@ fn steps_allocate_nothing_once_warm() {
         );
     }
     steps_with_bodies_asleep_allocate_nothing();
+    touching_bodies_allocate_nothing_once_warm();
+}
+
+/// Twelve blobs that collide with each other, dropped into a box: once the pile has
+/// settled, its steps find and resolve their contacts in buffers grown already.
+fn touching_bodies_allocate_nothing_once_warm() {
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
+    let walls = Material::default().with_friction(0.4, 0.3).unwrap();
+    l.add_ground(&mut w, 0.0, walls).unwrap();
+    w.edit_stage(l.planes, |p, _| {
+        p.add(Plane::new(vec2(1.0, 0.0), vec2(0.0, 0.0))?, walls);
+        p.add(Plane::new(vec2(-1.0, 0.0), vec2(1.8, 0.0))?, walls);
+        Ok::<_, WorldError>(())
+    })
+    .unwrap();
+    for k in 0..12 {
+        let centre = vec2(0.3 + (k % 3) as f32 * 0.6, 0.3 + (k / 3) as f32 * 0.6);
+        let spec = BlobSpec {
+            point_radius: 0.02,
+            ..BlobSpec::new(centre, 0.25, 32)
+        };
+        l.add_blob_body(&mut w, &spec, walls).unwrap();
+    }
+    for _ in 0..240 {
+        w.step(1.0 / 60.0).unwrap();
+    }
+    assert!(
+        !w.stage(l.bodies).unwrap().touching().is_empty(),
+        "the blobs touch"
+    );
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    for _ in 0..60 {
+        w.step(1.0 / 60.0).unwrap();
+    }
+    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    assert_eq!(
+        during, 0,
+        "{during} allocations in 60 steps of a settled pile"
+    );
 }
 
 /// Two blobs on the ground, with sleeping on: one comes to rest, the other is kept
