@@ -446,23 +446,24 @@ impl Bodies {
         let len = storage.len();
         let first = self.members.len();
         let body = self.outline.len() as u32;
+        if self.body_of.len() < len {
+            self.body_of.resize(len, NONE);
+            self.slot.resize(len, 0);
+        }
         let checked = (|| {
             for index in points {
                 if index >= len {
                     return Err(CollideError::PointOutOfRange { index, len });
                 }
-                if let Some(&b) = self.body_of.get(index).filter(|&&b| b != NONE) {
+                // Marked as it is taken, so a point named twice is found at once.
+                let held = self.body_of[index];
+                if held != NONE {
                     return Err(CollideError::PointInTwoBodies {
                         point: index,
-                        body: b as usize,
+                        body: held as usize,
                     });
                 }
-                if self.members[first..].contains(&(index as u32)) {
-                    return Err(CollideError::PointInTwoBodies {
-                        point: index,
-                        body: body as usize,
-                    });
-                }
+                self.body_of[index] = body;
                 self.members.push(index as u32);
             }
             let count = self.members.len() - first;
@@ -491,15 +492,14 @@ impl Bodies {
             Ok(())
         })();
         if let Err(e) = checked {
+            for &i in &self.members[first..] {
+                self.body_of[i as usize] = NONE;
+            }
             self.members.truncate(first);
             return Err(e);
         }
         let ring = first..self.members.len();
         let n = ring.len();
-        if self.body_of.len() < len {
-            self.body_of.resize(len, NONE);
-            self.slot.resize(len, 0);
-        }
         for (k, m) in ring.clone().enumerate() {
             let i = self.members[m] as usize;
             self.body_of[i] = body;
