@@ -146,11 +146,8 @@ fn an_isolated_collision_conserves_linear_momentum() {
         );
     }
     assert!(touched, "they met");
-    let (va, vb) = (
-        (centroid(&w, &a.points) - vec2(0.0, 0.0)).x,
-        centroid(&w, &b.points).x,
-    );
-    assert!(vb > va, "the struck blob moved on ahead: {va} {vb}");
+    let (xa, xb) = (centroid(&w, &a.points).x, centroid(&w, &b.points).x);
+    assert!(xb > xa, "the struck blob moved on ahead: {xa} {xb}");
 }
 
 #[test]

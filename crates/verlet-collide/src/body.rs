@@ -61,6 +61,21 @@
 //! being inside (by ray crossing), and gives each its nearest side, which pushes it out
 //! from however deep until it is out.
 //!
+//! # The substeps it needs
+//!
+//! Swept by `cargo run --release --example body_sweep` (PBD, XPBD and SHAKE; 1, 2, 4, 8,
+//! 16 and 32 substeps of a 60 Hz frame; 1 to 4 iterations), twelve blobs dropped into a box
+//! and an 80-link rope heaped on itself hold from 2 substeps on. No point ends inside
+//! another blob. The rope's links cross 573 to 827 times over 4 s (counting each pair each
+//! frame) at 2 x 1, and never from 2 x 2 on. The deepest penetration after the first 2 s
+//! falls from up to 0.25 mm at 2 x 1 to under 1 µm at 16 x 2, and the worst blob's area
+//! error from up to 6.8 % to 0.03 %, with every added substep and iteration (one
+//! exception: XPBD at 2 substeps, 0.11 mm at one iteration and 0.16 mm at two). At one
+//! substep they do not hold. The blobs, falling up to 13 cm a substep against points of
+//! 2 cm radius, end in each other: 96 to 310 points inside other blobs, areas 38 % to 323 %
+//! off. The rope passes through itself. Use at least two substeps for bodies that touch;
+//! the default is eight.
+//!
 //! # Why it is a stage of the collide layer
 //!
 //! A body's outline is a list of point indices, the same whether its shape is held by
@@ -80,7 +95,7 @@
 //! ([`Stage::take_disturbed`]), and until it wakes treats it as immovable.
 
 use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
-use verlet_core::math::cross;
+use verlet_core::math::{cross, try_normalize};
 use verlet_core::{
     CoreError, Phase, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
 };
@@ -1043,7 +1058,7 @@ impl Bodies {
             if outline == Outline::Closed && s < 0.0 {
                 // Behind the side's line, past its end: inside near the corner.
                 return self.exit[j].then(|| {
-                    let out = try_unit(-pr.delta).unwrap_or(n);
+                    let out = try_normalize(-pr.delta).unwrap_or(n);
                     (out, radius + pr.dist(), pr.t)
                 });
             }
@@ -1052,7 +1067,7 @@ impl Bodies {
             return None;
         }
         let dist = pr.dist();
-        let normal = try_unit(pr.delta)
+        let normal = try_normalize(pr.delta)
             .or_else(|| pr.outward().map(|n| n * self.side[j]))
             .unwrap_or(Vec2::new(0.0, 1.0));
         Some((normal, radius - dist, pr.t))
@@ -1146,13 +1161,6 @@ impl Rule {
             || (self.outline == Outline::Open && d == u32::MAX);
         !near
     }
-}
-
-/// `v / |v|`, or `None` for a vector of no length.
-#[inline]
-fn try_unit(v: Vec2) -> Option<Vec2> {
-    let len = v.norm();
-    (len > f32::MIN_POSITIVE && len.is_finite()).then(|| v / len)
 }
 
 /// Whether a ray from the origin along +x crosses the closed ring of `n` vertices (given

@@ -115,7 +115,7 @@ impl Material {
     /// between two bodies ([`Bodies`](crate::Bodies)): the larger restitution and
     /// restitution threshold (the bouncier surface bounces), and the geometric mean of
     /// each friction coefficient (ice on anything slides; two rubbers grip as rubber), as
-    /// Box2D and Rapier mix them. Symmetric, and kinetic stays at most static.
+    /// Box2D mixes them. Symmetric, and kinetic stays at most static.
     ///
     /// ```
     /// use verlet_collide::Material;
