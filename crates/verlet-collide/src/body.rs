@@ -71,10 +71,12 @@
 //! falls from up to 0.25 mm at 2 x 1 to under 1 µm at 16 x 2, and the worst blob's area
 //! error from up to 6.8 % to 0.03 %, with every added substep and iteration (one
 //! exception: XPBD at 2 substeps, 0.11 mm at one iteration and 0.16 mm at two). At one
-//! substep they do not hold. The blobs, falling up to 13 cm a substep against points of
-//! 2 cm radius, end in each other: 96 to 310 points inside other blobs, areas 38 % to 323 %
-//! off. The rope passes through itself. Use at least two substeps for bodies that touch;
-//! the default is eight.
+//! substep they do not hold. The rope passes through itself at every iteration count and
+//! projection. The blobs, falling up to 13 cm a substep against points of 2 cm radius,
+//! hold only at four iterations with PBD or XPBD (0.28 and 0.41 mm, areas 6.3 % off). At
+//! fewer iterations, and with SHAKE, they end in each other: 96 to 310 points inside other
+//! blobs, areas 38 % to 323 % off. Use at least two substeps for bodies that touch; the
+//! default is eight.
 //!
 //! # Why it is a stage of the collide layer
 //!
