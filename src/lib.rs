@@ -62,7 +62,9 @@ pub mod prelude {
     };
     #[cfg(feature = "constraints")]
     pub use verlet_constraints::{
-        Area, AreaConstraints, DistanceConstraints, Link, Projection, Solver as LinkSolver, Tethers,
+        Area, AreaConstraints, Balloons, Bend, BendConstraints, Broken, DistanceConstraints, Gas,
+        Handle, Handles, Limit, LimitLinks, Link, Match, Projection, Rods, ShapeMatching,
+        Solver as LinkSolver, Tethers,
     };
     #[cfg(feature = "ik")]
     pub use verlet_ik::{CcdChains, ChainSpec, IkChains, Joint, RootFrame, Solver as IkSolver};

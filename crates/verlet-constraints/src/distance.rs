@@ -123,6 +123,15 @@ pub(crate) fn check_compliance(c: f32) -> Result<f32, ConstraintError> {
     }
 }
 
+/// Checks that `k` names one of a set's `len` constraints.
+pub(crate) fn check_constraint(k: usize, len: usize) -> Result<(), ConstraintError> {
+    if k < len {
+        Ok(())
+    } else {
+        Err(ConstraintError::ConstraintOutOfRange { index: k, len })
+    }
+}
+
 pub(crate) fn check_point(index: usize, len: usize) -> Result<u32, ConstraintError> {
     if index < len {
         Ok(index as u32)
@@ -516,14 +525,7 @@ impl DistanceConstraints {
     }
 
     fn check(&self, k: usize) -> Result<(), ConstraintError> {
-        if k < self.len() {
-            Ok(())
-        } else {
-            Err(ConstraintError::ConstraintOutOfRange {
-                index: k,
-                len: self.len(),
-            })
-        }
+        check_constraint(k, self.len())
     }
 
     /// The two points of constraint `k`.

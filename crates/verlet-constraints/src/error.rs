@@ -66,6 +66,57 @@ pub enum ConstraintError {
         /// How many constraints there are.
         len: usize,
     },
+    /// A limit link's range was not `0 <= min <= max` with `min` finite.
+    #[error("a limit link needs 0 <= min <= max (m) with min finite, got min {min} and max {max}")]
+    InvalidLimits {
+        /// The shortest length given.
+        min: f32,
+        /// The longest length given.
+        max: f32,
+    },
+    /// A break force was not finite and > 0.
+    #[error("break force must be finite and > 0 N, got {0}")]
+    InvalidBreakForce(f32),
+    /// A rest angle was outside [-pi, pi].
+    #[error("rest angle must be in [-pi, pi] rad, got {0}")]
+    InvalidAngle(f32),
+    /// A bend measured at rest had a segment of zero length: no angle to measure.
+    #[error(
+        "the bend at point {b} between points {a} and {c} has a segment of zero length: give a rest angle or move the points apart"
+    )]
+    DegenerateBend {
+        /// The first point.
+        a: usize,
+        /// The joint.
+        b: usize,
+        /// The last point.
+        c: usize,
+    },
+    /// A gas parameter was out of range.
+    #[error("gas {what} out of range: {value}")]
+    InvalidGas {
+        /// Which parameter, with its unit.
+        what: &'static str,
+        /// The value given.
+        value: f32,
+    },
+    /// A shape-matching frequency was not > 0.
+    #[error("shape-matching frequency must be > 0 Hz (infinity is rigid), got {0}")]
+    InvalidFrequency(f32),
+    /// A shape's points were all in one place at rest: no shape to match.
+    #[error("the {0} points of a shape are all in one place: no rest shape to match")]
+    DegenerateShape(usize),
+    /// A handle's target was not finite.
+    #[error("handle target must be finite, got ({x}, {y})")]
+    InvalidTarget {
+        /// x as given.
+        x: f32,
+        /// y as given.
+        y: f32,
+    },
+    /// A handle index named no handle that holds a point (never grabbed, or released).
+    #[error("handle {0} holds no point: it was released or never grabbed")]
+    NotHeld(usize),
     /// A point-level error, passed through.
     #[error(transparent)]
     Core(#[from] CoreError),

@@ -1,5 +1,18 @@
-//! verlet-constraints: distance constraints, area-preserving polygons and tethers, each set
-//! a solver stage over the shared points.
+//! verlet-constraints: distance constraints, area-preserving polygons and tethers, and the
+//! catalogue of bends, rods, limit links that slacken or tear, balloons of gas, shape
+//! matching and drag handles; each set a solver stage over the shared points.
+//!
+//! | kind | stage | for | unit of compliance |
+//! |---|---|---|---|
+//! | [`Link`] | [`DistanceConstraints`] | ropes, cloth, skins, skeletons | m/N |
+//! | [`Area`] | [`AreaConstraints`] | jelly blobs that keep their area | m^3/N |
+//! | tether | [`Tethers`] | bodies hung from pins that must not sag | rigid |
+//! | [`Bend`] | [`BendConstraints`] | bending over a network: cloth, a spine | rad/(N m) |
+//! | a rope of links and bends | [`Rods`] | ropes that bend but do not stretch, beams | m/N, rad/(N m) |
+//! | [`Limit`] | [`LimitLinks`] | ropes with slack, spacers, links that tear | m/N |
+//! | [`Gas`] | [`Balloons`] | balloons that inflate and deflate, `P = n R T / A` | (a pressure law) |
+//! | [`Match`] | [`ShapeMatching`] | jelly that keeps its shape, whole or in clusters | a frequency, Hz |
+//! | [`Handle`] | [`Handles`] | a mouse or a hand dragging a point | m/N |
 //!
 //! ```
 //! use verlet_constraints::{Area, AreaConstraints, DistanceConstraints, Link, Projection};
@@ -40,20 +53,33 @@
 
 #![deny(missing_docs)]
 
+pub mod bend;
 pub mod chain;
 pub mod colour;
 pub mod distance;
 pub mod error;
+pub mod gas;
+mod group;
+pub mod handle;
 mod kernel;
 mod lanes;
+pub mod limit;
+pub mod matching;
 pub mod mesh;
 pub mod pressure;
 pub mod projection;
+pub mod rod;
 pub mod tether;
 
+pub use bend::{Bend, BendConstraints};
 pub use chain::Solver;
 pub use distance::{DistanceConstraints, Link};
 pub use error::ConstraintError;
+pub use gas::{Balloons, Gas};
+pub use handle::{Handle, Handles};
+pub use limit::{Broken, Limit, LimitLinks};
+pub use matching::{Match, ShapeMatching};
 pub use pressure::{Area, AreaConstraints};
 pub use projection::Projection;
+pub use rod::Rods;
 pub use tether::Tethers;

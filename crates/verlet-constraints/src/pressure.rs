@@ -26,8 +26,9 @@ use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::Projection;
-use crate::distance::{SHAKE_MIN_COS, check_compliance, check_point, check_stiffness};
+use crate::distance::{SHAKE_MIN_COS, check_compliance, check_constraint, check_stiffness};
 use crate::error::ConstraintError;
+use crate::group::Groups;
 
 /// The parameters of one area constraint.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,10 +115,8 @@ fn check_area(t: f32) -> Result<f32, ConstraintError> {
 /// ```
 #[derive(Debug, Clone, Default)]
 pub struct AreaConstraints {
-    /// Point indices of every polygon, back to back.
-    indices: Vec<u32>,
-    /// Polygon `k` is `indices[start[k]..start[k + 1]]`.
-    start: Vec<u32>,
+    /// Every polygon's points, and the awake polygons while some points sleep.
+    polygons: Groups,
     target: Vec<f32>,
     stiffness: Vec<f32>,
     compliance: Vec<f32>,
@@ -130,9 +129,6 @@ pub struct AreaConstraints {
     rel: Vec<Vec2>,
     /// Scratch: the inverse mass of each point of the polygon being solved.
     weights: Vec<f32>,
-    /// While some points sleep: the polygons whose points do not, in order
-    /// ([`Stage::set_sleeping`]). `None` while every point is awake.
-    awake: Option<Vec<u32>>,
     /// What the edits since the world last asked touched ([`Stage::take_edit`]).
     edits: EditLog,
 }
@@ -141,7 +137,6 @@ impl AreaConstraints {
     /// An empty set using `projection`.
     pub fn new(projection: Projection) -> Self {
         AreaConstraints {
-            start: vec![0],
             projection,
             ..Default::default()
         }
@@ -180,58 +175,32 @@ impl AreaConstraints {
         polygon: impl IntoIterator<Item = usize>,
         area: Area,
     ) -> Result<usize, ConstraintError> {
-        let n = points.len();
-        let first = self.indices.len();
-        let result = (|| {
-            for (pos, index) in polygon.into_iter().enumerate() {
-                let i = check_point(index, n)?;
-                if let Some(prev) = self.indices[first..].iter().position(|&j| j == i) {
-                    return Err(ConstraintError::RepeatedPoint {
-                        index,
-                        first: prev,
-                        second: pos,
-                    });
+        self.polygons.open(polygon, points.len())?;
+        let target = match area.target {
+            Some(t) => check_area(t),
+            None => {
+                let a = shoelace(self.polygons.pending(), &points.slices());
+                if a > 0.0 && a.is_finite() {
+                    Ok(a)
+                } else {
+                    Err(ConstraintError::NotCounterClockwise(a))
                 }
-                self.indices.push(i);
             }
-            let count = self.indices.len() - first;
-            if count < 3 {
-                return Err(ConstraintError::PolygonTooSmall(count));
-            }
-            let target = match area.target {
-                Some(t) => check_area(t)?,
-                None => {
-                    let a = shoelace(&self.indices[first..], &points.slices());
-                    if !(a > 0.0 && a.is_finite()) {
-                        return Err(ConstraintError::NotCounterClockwise(a));
-                    }
-                    a
-                }
-            };
-            Ok((
-                target,
-                check_stiffness(area.stiffness)?,
-                check_compliance(area.compliance)?,
-            ))
-        })();
-        match result {
+        };
+        let params = target.and_then(|t| {
+            let k = check_stiffness(area.stiffness)?;
+            Ok((t, k, check_compliance(area.compliance)?))
+        });
+        match params {
             Ok((target, stiffness, compliance)) => {
-                self.start.push(self.indices.len() as u32);
                 self.target.push(target);
                 self.stiffness.push(stiffness);
                 self.compliance.push(compliance);
                 self.lambda.push(0.0);
-                let k = self.target.len() - 1;
-                let polygon = &self.indices[self.start[k] as usize..];
-                self.edits.couple(polygon.iter().map(|&i| i as usize));
-                if let Some(awake) = &mut self.awake {
-                    // Solved until the world says its points sleep.
-                    awake.push(k as u32);
-                }
-                Ok(k)
+                Ok(self.polygons.close(&mut self.edits))
             }
             Err(e) => {
-                self.indices.truncate(first);
+                self.polygons.abandon();
                 Err(e)
             }
         }
@@ -239,12 +208,8 @@ impl AreaConstraints {
 
     /// Removes every polygon from index `len` on, to undo a partly built body.
     pub fn truncate(&mut self, len: usize) {
-        self.awake = None;
         if len < self.len() {
-            let removed = &self.indices[self.start[len] as usize..];
-            self.edits.couple(removed.iter().map(|&i| i as usize));
-            self.indices.truncate(self.start[len] as usize);
-            self.start.truncate(len + 1);
+            self.polygons.truncate(len, &mut self.edits);
             for v in [
                 &mut self.target,
                 &mut self.stiffness,
@@ -257,21 +222,13 @@ impl AreaConstraints {
     }
 
     fn check(&self, k: usize) -> Result<(), ConstraintError> {
-        if k < self.len() {
-            Ok(())
-        } else {
-            Err(ConstraintError::ConstraintOutOfRange {
-                index: k,
-                len: self.len(),
-            })
-        }
+        check_constraint(k, self.len())
     }
 
     /// The point indices of polygon `k`, in order.
     pub fn polygon(&self, k: usize) -> Option<impl ExactSizeIterator<Item = usize> + '_> {
         self.check(k).ok()?;
-        let r = self.start[k] as usize..self.start[k + 1] as usize;
-        Some(self.indices[r].iter().map(|&i| i as usize))
+        Some(self.polygons.members(k).iter().map(|&i| i as usize))
     }
 
     /// The target area of polygon `k`, in m^2.
@@ -307,7 +264,7 @@ impl AreaConstraints {
     /// The current signed area of polygon `k` in `points`, in m^2.
     pub fn area<S: PointStorage + ?Sized>(&self, points: &S, k: usize) -> Option<f32> {
         self.check(k).ok()?;
-        let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
+        let poly = self.polygons.members(k);
         let s = points.slices();
         poly.iter()
             .all(|&i| (i as usize) < s.len())
@@ -316,20 +273,7 @@ impl AreaConstraints {
 
     /// Records for the world that polygon `k`'s parameters changed.
     fn edited(&mut self, k: usize) {
-        let polygon = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
-        self.edits.touch(polygon.iter().map(|&i| i as usize));
-    }
-
-    /// How many polygons are solved: the awake ones.
-    #[inline]
-    fn awake_count(&self) -> usize {
-        self.awake.as_ref().map_or(self.len(), Vec::len)
-    }
-
-    /// The `j`th of the polygons solved.
-    #[inline]
-    fn awake_polygon(&self, j: usize) -> usize {
-        self.awake.as_ref().map_or(j, |a| a[j] as usize)
+        self.polygons.touch(k, &mut self.edits);
     }
 
     /// The 2D pressure polygon `k` pushed outward with over the last substep, in N/m.
@@ -339,7 +283,7 @@ impl AreaConstraints {
 }
 
 /// Shoelace area of a polygon over committed positions, relative to its first point.
-fn shoelace(poly: &[u32], s: &PointSlices<'_>) -> f32 {
+pub(crate) fn shoelace(poly: &[u32], s: &PointSlices<'_>) -> f32 {
     let o = s.position(poly[0] as usize);
     let mut twice = 0.0;
     let mut prev = Vec2::zeros();
@@ -421,11 +365,7 @@ impl Stage for AreaConstraints {
     }
 
     fn validate(&self, point_count: usize) -> Result<(), CoreError> {
-        verlet_core::check_indices(
-            "area constraints",
-            self.indices.iter().map(|&i| i as usize),
-            point_count,
-        )
+        self.polygons.validate("area constraints", point_count)
     }
 
     fn take_edit(&mut self, wake: &mut dyn FnMut(usize)) -> Edit {
@@ -433,36 +373,27 @@ impl Stage for AreaConstraints {
     }
 
     fn couple(&self, couplings: &mut Couplings) -> bool {
-        for k in 0..self.len() {
-            let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
-            couplings.join_all(poly.iter().map(|&i| i as usize));
-        }
+        self.polygons.couple(couplings);
         true
     }
 
     /// A polygon whose points sleep is skipped, and keeps reporting the pressure it held.
     fn set_sleeping(&mut self, sleeping: &Sleeping<'_>) {
-        self.awake = sleeping.any().then(|| {
-            // A polygon's points are all on one island: its first tells.
-            let first = |k: usize| self.indices[self.start[k] as usize] as usize;
-            let awake = (0..self.len()).filter(|&k| !sleeping.point(first(k)));
-            awake.map(|k| k as u32).collect()
-        });
+        self.polygons.set_sleeping(sleeping);
     }
 
     fn begin_substep(&mut self, _: &mut PointsMut<'_>, ctx: &StepContext) {
-        match &self.awake {
-            None => self.lambda.fill(0.0),
-            Some(awake) => awake.iter().for_each(|&k| self.lambda[k as usize] = 0.0),
+        for j in 0..self.polygons.awake_count() {
+            self.lambda[self.polygons.awake(j)] = 0.0;
         }
         self.inv_dt2 = ctx.inv_dt2;
     }
 
     fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
         let shake = self.projection == Projection::Shake;
-        for j in 0..self.awake_count() {
-            let k = self.awake_polygon(j);
-            let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
+        for j in 0..self.polygons.awake_count() {
+            let k = self.polygons.awake(j);
+            let poly = self.polygons.members(k);
             let m = poly.len();
             // Every point relative to the first (small numbers, exact far from the origin),
             // then the area and, per point, the chord from its previous to its next
@@ -543,10 +474,10 @@ impl Stage for AreaConstraints {
     /// The largest `|area - target| / perimeter` over the set, in m: how far the boundary
     /// would have to move along its normal to close the gap.
     fn residual(&self, points: &PointsMut<'_>) -> Option<f32> {
-        let worst = (0..self.awake_count())
-            .map(|j| self.awake_polygon(j))
+        let worst = (0..self.polygons.awake_count())
+            .map(|j| self.polygons.awake(j))
             .map(|k| {
-                let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
+                let poly = self.polygons.members(k);
                 let (o, m) = (poly[0] as usize, poly.len());
                 let (mut twice, mut perimeter) = (0.0f32, 0.0f32);
                 for q in 0..m {
@@ -570,7 +501,7 @@ impl Stage for AreaConstraints {
     fn max_error(&self, points: &PointSlices<'_>) -> Option<f32> {
         let worst = (0..self.len())
             .map(|k| {
-                let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
+                let poly = self.polygons.members(k);
                 (shoelace(poly, points) - self.target[k]).abs()
             })
             .fold(0.0f32, f32::max);
@@ -583,7 +514,7 @@ impl Stage for AreaConstraints {
         for k in 0..self.len() {
             let target = self.target[k];
             if target > 0.0 {
-                let poly = &self.indices[self.start[k] as usize..self.start[k + 1] as usize];
+                let poly = self.polygons.members(k);
                 let ratio = shoelace(poly, points) / target;
                 if verlet_core::stage::beyond(ratio, factor) {
                     report(k, ratio);
