@@ -274,6 +274,25 @@ pub fn cloth(
     links: StageHandle<DistanceConstraints>,
     spec: &ClothSpec,
 ) -> Result<Cloth, WorldError> {
+    world.stage(links)?;
+    spec.link.validate()?;
+    let (pts, pairs) = cloth_layout(world, spec)?;
+    let (points, links) = add_linked(world, links, &pts, &pairs, spec.link)?;
+    Ok(Cloth {
+        points,
+        links,
+        columns: spec.columns,
+    })
+}
+
+/// A body's points, and the pairs of them its links join (indices from its first point).
+#[cfg(feature = "constraints")]
+type Layout = (Vec<Point>, Vec<(usize, usize)>);
+
+/// The points of a cloth and the pairs of them its links join, in the order [`cloth`]
+/// adds them.
+#[cfg(feature = "constraints")]
+fn cloth_layout(world: &World, spec: &ClothSpec) -> Result<Layout, WorldError> {
     check_vec("cloth top-left", spec.top_left)?;
     if spec.columns < 2 {
         return Err(bad("cloth columns", spec.columns));
@@ -283,8 +302,6 @@ pub fn cloth(
     }
     check_positive("cloth spacing", spec.spacing)?;
     check_positive("cloth point mass", spec.point_mass)?;
-    world.stage(links)?;
-    spec.link.validate()?;
     let (w, h) = (spec.columns, spec.rows);
     let count = w.checked_mul(h);
     world.check_room(count.unwrap_or(usize::MAX))?;
@@ -302,9 +319,7 @@ pub fn cloth(
     let cells = (w - 1) * (h - 1);
     let link_count = (h - 1) * w + h * (w - 1) + if spec.shear { 2 * cells } else { 0 };
     let mut pairs = reserved(Some(link_count), "cloth links")?;
-    let mark = world.points().len();
-    let points = world.add_points(&pts)?;
-    let at = |r: usize, c: usize| points.start + r * w + cloth_slot(w, c);
+    let at = |r: usize, c: usize| r * w + cloth_slot(w, c);
     for r in 0..h - 1 {
         for c in 0..w {
             pairs.push((at(r, c), at(r + 1, c)));
@@ -323,18 +338,7 @@ pub fn cloth(
             }
         }
     }
-    let triples = pairs.into_iter().map(|(a, b)| (a, b, spec.link));
-    match world.edit_stage(links, |d, p| d.add_all(p, triples)) {
-        Ok(links) => Ok(Cloth {
-            points,
-            links,
-            columns: w,
-        }),
-        Err(e) => {
-            world.truncate_points(mark);
-            Err(e)
-        }
-    }
+    Ok((pts, pairs))
 }
 
 /// Adds a stage of tethers (long-range attachments, [`verlet_constraints::tether`]) for the
@@ -443,18 +447,48 @@ pub fn blob(
     world.stage(areas)?;
     spec.link.validate()?;
     spec.area.validate()?;
-    let n = spec.points;
-    let pts = (0..n).map(|k| {
-        let a = TAU * k as f32 / n as f32;
-        Point::new(spec.centre + Vec2::new(a.cos(), a.sin()) * spec.radius)
-            .with_mass(spec.point_mass)
+    let pts = ring_points(spec.centre, spec.radius, spec.points).map(|p| {
+        p.with_mass(spec.point_mass)
             .with_radius(spec.point_radius)
             .with_velocity(spec.velocity)
     });
-    let pts = gather(world, Some(n), pts, "blob points")?;
+    let pts = gather(world, Some(spec.points), pts, "blob points")?;
+    let area = spec.area;
+    let (points, links, area) = add_ring(world, links, &pts, spec.link, |w, ring| {
+        w.edit_stage(areas, |a, p| a.add(p, ring, area))
+    })?;
+    Ok(Blob {
+        points,
+        links,
+        area,
+    })
+}
+
+/// `n` points counter-clockwise on a circle of `radius` m about `centre`, the first on
+/// the +x side.
+#[cfg(feature = "constraints")]
+fn ring_points(centre: Vec2, radius: f32, n: usize) -> impl Iterator<Item = Point> {
+    (0..n).map(move |k| {
+        let a = TAU * k as f32 / n as f32;
+        Point::new(centre + Vec2::new(a.cos(), a.sin()) * radius)
+    })
+}
+
+/// Adds the ring `points`, links between its neighbours in `links`, and then what `inside`
+/// adds for the ring (its polygon in a stage of its own) — all of it or, on an error,
+/// none. Returns the ring, its links and what `inside` returned.
+#[cfg(feature = "constraints")]
+fn add_ring<R>(
+    world: &mut World,
+    links: StageHandle<DistanceConstraints>,
+    points: &[Point],
+    link: Link,
+    inside: impl FnOnce(&mut World, Range<usize>) -> Result<R, WorldError>,
+) -> Result<(Range<usize>, Range<usize>, R), WorldError> {
+    let n = points.len();
     let mark = world.points().len();
-    let ring = world.add_points(&pts)?;
-    let pairs = (0..n).map(|k| (ring.start + k, ring.start + (k + 1) % n, spec.link));
+    let ring = world.add_points(points)?;
+    let pairs = (0..n).map(|k| (ring.start + k, ring.start + (k + 1) % n, link));
     let perimeter = match world.edit_stage(links, |d, p| d.add_all(p, pairs)) {
         Ok(l) => l,
         Err(e) => {
@@ -462,13 +496,8 @@ pub fn blob(
             return Err(e);
         }
     };
-    let area = spec.area;
-    match world.edit_stage(areas, |a, p| a.add(p, ring.clone(), area)) {
-        Ok(area) => Ok(Blob {
-            points: ring,
-            links: perimeter,
-            area,
-        }),
+    match inside(world, ring.clone()) {
+        Ok(r) => Ok((ring, perimeter, r)),
         Err(e) => {
             let undo = perimeter.start;
             world.edit_stage(links, |d, _| {
@@ -769,7 +798,7 @@ pub fn block(
 }
 
 /// Adds `points` and links between them — `pairs` index into `points` — all of them or,
-/// on an error, none.
+/// on an error, none. Returns the points and the links.
 #[cfg(feature = "constraints")]
 fn add_linked(
     world: &mut World,
@@ -829,3 +858,8 @@ pub fn tentacles(
         })
         .collect()
 }
+
+#[cfg(feature = "constraints")]
+mod catalogue;
+#[cfg(feature = "constraints")]
+pub use catalogue::*;
