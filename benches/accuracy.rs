@@ -217,6 +217,13 @@ fn problems() -> Vec<Problem> {
             measure: Box::new(move |s, _| first(blob_at_rest(s, 3.0))),
         },
         Problem {
+            slug: "cantilever",
+            title: "cantilever (20 points): relative error of the tip's sag against Euler-Bernoulli",
+            unit: "",
+            kind: Kind::Chains,
+            measure: Box::new(move |s, _| first(cantilever(s, 6.0))),
+        },
+        Problem {
             slug: "ik",
             title: "IK arm (8 segments): mean distance from tip to target",
             unit: "m",

@@ -40,6 +40,13 @@ pub fn spring_frequency(k: f64, m: f64) -> f64 {
     (k / m).sqrt()
 }
 
+/// The tip deflection of a cantilever of length `length` (m) and flexural rigidity `ei`
+/// (N m^2) under a uniform load `q` (N/m), by Euler-Bernoulli beam theory:
+/// `q L^4 / (8 EI)`, in m.
+pub fn cantilever_tip_deflection(q: f64, length: f64, ei: f64) -> f64 {
+    q * length.powi(4) / (8.0 * ei)
+}
+
 #[cfg(all(feature = "constraints", feature = "collide", feature = "ik"))]
 pub use problems::*;
 
@@ -272,6 +279,73 @@ mod problems {
         };
         let exact = spring_frequency(k as f64, 1.0);
         outcome(((omega - exact) / exact).abs(), f64::NAN, spent, frames)
+    }
+
+    /// A cantilever of 20 points 0.05 m apart along +x, 0.01 kg each and half that at the
+    /// free end (a uniform beam lumped at its points), clamped by pinning its first two
+    /// points, as one rod (`verlet_constraints::Rods`): inextensible, with bends of
+    /// compliance 3e-3 rad/(N m) at every joint past the clamp and half that at the
+    /// clamp, whose joint stands for half a segment of beam. That is the discrete
+    /// Euler-Bernoulli beam of `EI = 0.05 / 3e-3` N m^2, whose tip deflection under its
+    /// weight converges to the continuous beam's: at 20 points the two differ by 0.3 %.
+    /// Released straight, damped at 4/s, for `seconds`. With `Solver::Direct` the beam is
+    /// one rod (`verlet_constraints::Rods`), its links and bends solved together; with any
+    /// other solver its links are distance constraints on that solver and its bends a
+    /// `BendConstraints` set after them, each solved on its own.
+    ///
+    /// `error`: the relative error of the tip's sag at the end against
+    /// [`cantilever_tip_deflection`] (PBD has no compliance, so its beam is rigid and its
+    /// error is about 1).
+    pub fn cantilever(s: &Settings, seconds: f32) -> Outcome {
+        use verlet_constraints::{Bend, BendConstraints, Rods};
+        let (n, spacing, mass, alpha) = (20usize, 0.05f32, 0.01f32, 3e-3f32);
+        let damping = Damping::from_rate(4.0).expect("a rate");
+        let (mut w, l) = s.world_with(vec2(0.0, -9.81), damping);
+        let pts: Vec<Point> = (0..n)
+            .map(|k| {
+                let m = if k == n - 1 { mass / 2.0 } else { mass };
+                let p = Point::new(vec2(spacing * k as f32, 0.0)).with_mass(m);
+                if k < 2 { p.pinned() } else { p }
+            })
+            .collect();
+        let points = w.add_points(&pts).expect("finite points");
+        let (first, bend) = (points.start, Bend::rigid().with_compliance(alpha));
+        if s.solver == Solver::Direct {
+            let rods = w.add_stage(Rods::new(s.projection)).expect("a stage");
+            let chain = points.clone();
+            let rod = w
+                .edit_stage(rods, |r, p| r.add(p, chain, Link::rigid(), bend))
+                .expect("a rod");
+            w.edit_stage(rods, |r, _| r.set_bend_compliance(rod, 0, alpha / 2.0))
+                .expect("a joint");
+        } else {
+            let bends = w
+                .add_stage(BendConstraints::new(s.projection))
+                .expect("a stage");
+            w.edit_stage(l.links, |d, p| {
+                d.add_all(
+                    p,
+                    (first..points.end - 1).map(|k| (k, k + 1, Link::rigid())),
+                )
+            })
+            .expect("links");
+            w.edit_stage(bends, |b, p| {
+                for j in 1..n - 1 {
+                    let joint = if j == 1 { alpha / 2.0 } else { alpha };
+                    let at = first + j;
+                    b.add(p, at - 1, at, at + 1, bend.with_compliance(joint))?;
+                }
+                Ok::<_, WorldError>(())
+            })
+            .expect("bends");
+        }
+        let frames = (seconds * s.frame_rate) as usize;
+        let spent = run(&mut w, s.dt(), frames, |_| {});
+        let sag = -w.points().position(points.end - 1).expect("the tip").y as f64;
+        let length = (spacing * (n - 2) as f32) as f64;
+        let q = (mass * 9.81 / spacing) as f64;
+        let exact = cantilever_tip_deflection(q, length, (spacing / alpha) as f64);
+        outcome((sag / exact - 1.0).abs(), f64::NAN, spent, frames)
     }
 
     /// The heavy chain of "Small Steps" (Macklin et al. 2019): 20 particles of 1 kg, the top

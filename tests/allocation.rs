@@ -119,6 +119,109 @@ fn steps_allocate_nothing_once_warm() {
     }
     steps_with_bodies_asleep_allocate_nothing();
     touching_bodies_allocate_nothing_once_warm();
+    the_catalogue_allocates_nothing_once_warm();
+}
+
+/// A cloth of limit links torn by a hand of drag handles while it tears, a stiff rope, a
+/// rope with bends, a balloon pumped up every frame and a clustered jelly: links break,
+/// events are raised and targets and amounts are edited inside the measured steps.
+fn the_catalogue_allocates_nothing_once_warm() {
+    use verlet::constraints::{Balloons, Bend, BendConstraints, Handle, Handles, LimitLinks};
+    use verlet::constraints::{Rods, ShapeMatching};
+    use verlet::scene::{BalloonSpec, JellySpec};
+    let mut w = World::new(WorldConfig::default()).unwrap();
+    let handles = w.add_stage(Handles::new(Projection::Xpbd)).unwrap();
+    let balloons = w.add_stage(Balloons::new()).unwrap();
+    let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
+    l.add_ground(&mut w, -2.0, Material::new(0.3).unwrap())
+        .unwrap();
+    let limits = w.add_stage(LimitLinks::new(Projection::Xpbd)).unwrap();
+    let rods = w.add_stage(Rods::new(Projection::Xpbd)).unwrap();
+    let bends = w.add_stage(BendConstraints::new(Projection::Xpbd)).unwrap();
+    let shapes = w.add_stage(ShapeMatching::new(Projection::Xpbd)).unwrap();
+    let spec = ClothSpec {
+        spacing: 0.025,
+        point_mass: 0.002,
+        ..ClothSpec::new(vec2(-0.4875, 0.0), 40, 30)
+    };
+    let cloth = scene::tearable_cloth(&mut w, limits, &spec, 20.0).unwrap();
+    // Hung from its top corners only.
+    for c in 1..spec.columns - 1 {
+        w.set_mass(cloth.point(0, c), Mass::Dynamic(spec.point_mass))
+            .unwrap();
+    }
+    let top: Vec<usize> = (17..23).map(|c| cloth.point(0, c)).collect();
+    let hand: Vec<(usize, Vec2)> = top
+        .iter()
+        .map(|&i| {
+            let at = w.points().position(i).unwrap();
+            let k = w
+                .edit_stage(handles, |h, p| {
+                    h.grab(p, i, at, Handle::with_compliance(1e-3))
+                })
+                .unwrap();
+            (k, at)
+        })
+        .collect();
+    let rope = RopeSpec::new(vec2(1.0, 0.0), vec2(2.0, 0.0), 20);
+    scene::stiff_rope(&mut w, rods, &rope, Bend::rigid().with_compliance(1e-2)).unwrap();
+    let bent = scene::rope(
+        &mut w,
+        l.links,
+        &RopeSpec::new(vec2(2.5, 0.0), vec2(3.5, 0.0), 20),
+    )
+    .unwrap();
+    w.edit_stage(bends, |b, p| {
+        b.add_chain(p, bent.points, Bend::rigid().with_compliance(1e-2))
+    })
+    .unwrap();
+    let balloon = scene::balloon(
+        &mut w,
+        balloons,
+        l.links,
+        &BalloonSpec::new(vec2(-2.0, -1.0), 0.3, 32),
+    )
+    .unwrap();
+    let jelly = JellySpec {
+        cluster: Some(3),
+        ..JellySpec::new(vec2(4.0, -1.9), 8, 8)
+    };
+    scene::jelly(&mut w, shapes, &jelly).unwrap();
+    let amount = w
+        .stage(balloons)
+        .unwrap()
+        .gas(balloon.balloon)
+        .unwrap()
+        .amount;
+    let frame = |w: &mut World, k: usize| {
+        let down = vec2(0.0, -0.5 * k as f32 / 60.0);
+        w.edit_stage(handles, |h, _| {
+            for &(j, at) in &hand {
+                h.set_target(j, at + down)?;
+            }
+            Ok::<_, WorldError>(())
+        })
+        .unwrap();
+        let more = amount * (1.0 + 0.005 * k as f32);
+        w.edit_stage(balloons, |b, _| b.set_amount(balloon.balloon, more))
+            .unwrap();
+        w.step(1.0 / 60.0).unwrap();
+    };
+    for k in 0..45 {
+        frame(&mut w, k);
+    }
+    let torn = w.stage(limits).unwrap().broken_count();
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    for k in 45..105 {
+        frame(&mut w, k);
+    }
+    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let tearing = w.stage(limits).unwrap().broken_count() - torn;
+    assert!(tearing > 0, "the cloth tore while measured");
+    assert_eq!(
+        during, 0,
+        "{during} allocations in 60 steps tearing {tearing} links"
+    );
 }
 
 /// Twelve blobs that collide with each other, dropped into a box: once the pile has

@@ -5,6 +5,7 @@
 
 mod accuracy;
 mod bodies;
+mod catalogue;
 mod collide;
 mod constraints;
 mod degenerate;
