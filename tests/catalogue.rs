@@ -14,6 +14,15 @@ fn world(config: WorldConfig) -> World {
     World::new(config).unwrap()
 }
 
+/// A world without gravity, damped at 3/s: bodies settle where their own forces balance.
+fn floating() -> World {
+    world(WorldConfig {
+        gravity: Vec2::zeros(),
+        damping: Damping::from_rate(3.0).unwrap(),
+        ..Default::default()
+    })
+}
+
 fn position(w: &World, i: usize) -> Vec2 {
     w.points().position(i).unwrap()
 }
@@ -188,11 +197,7 @@ fn ring(w: &mut World, n: usize, r: f32) -> Range<usize> {
 
 #[test]
 fn a_balloons_area_follows_n_r_t_over_p_as_its_amount_changes() {
-    let mut w = world(WorldConfig {
-        gravity: Vec2::zeros(),
-        damping: Damping::from_rate(3.0).unwrap(),
-        ..Default::default()
-    });
+    let mut w = floating();
     let (n, r) = (32, 0.3f32);
     let skin = ring(&mut w, n, r);
     // A slack skin, free to grow to 1.6 times its circumference: the gas alone sets the
@@ -255,11 +260,7 @@ fn a_balloon_with_an_elastic_skin_settles_where_laplaces_law_holds() {
         }
     }
     let expected = (0.5 * nf * lo * lo * (2.0 * pi / nf).sin()) as f32;
-    let mut w = world(WorldConfig {
-        gravity: Vec2::zeros(),
-        damping: Damping::from_rate(3.0).unwrap(),
-        ..Default::default()
-    });
+    let mut w = floating();
     let skin = ring(&mut w, n, r);
     // The gas is a force the skin holds: its stage goes first, so that the skin has the
     // last word in each iteration.
@@ -612,4 +613,83 @@ fn the_catalogue_gives_the_same_bits_on_any_number_of_threads() {
             .collect::<Vec<u32>>()
     };
     assert_eq!(run(1), run(2));
+}
+
+#[test]
+fn a_balloon_crushed_flat_opens_again() {
+    // A 16-point balloon whose points lie on a line: zero area, a pressure only the floor
+    // of its area keeps finite.
+    let mut w = floating();
+    let n = 16;
+    let flat: Vec<Point> = (0..n)
+        .map(|k| {
+            let x = if k < n / 2 { k } else { n - k } as f32 * 0.04;
+            Point::new(vec2(x, 1e-4 * (k % 2) as f32)).with_mass(0.01)
+        })
+        .collect();
+    let ring = w.add_points(&flat).unwrap();
+    let balloons = w.add_stage(Balloons::new()).unwrap();
+    let links = w.add_stage(LimitLinks::new(Projection::Xpbd)).unwrap();
+    w.edit_stage(links, |l, p| {
+        l.add_all(p, (0..n).map(|k| (k, (k + 1) % n, Limit::max(0.1))))
+    })
+    .unwrap();
+    let gas = Gas::new(Gas::amount_for(0.05, 300.0, 100.0), 300.0).with_ambient(100.0);
+    let k = w
+        .edit_stage(balloons, |b, p| b.add(p, ring.clone(), gas))
+        .unwrap();
+    let area_of = |w: &World| {
+        w.stage(balloons)
+            .unwrap()
+            .area(w.points(), k)
+            .unwrap()
+            .abs()
+    };
+    let (mut peak, mut opened) = (0.0f32, None);
+    for frame in 0..(3.0 / DT) as usize {
+        w.step(DT).unwrap();
+        assert_eq!(w.stats().repaired_points, 0);
+        let area = area_of(&w);
+        peak = peak.max(area);
+        if opened.is_none() && area > 0.9 * 0.05 {
+            opened = Some(frame + 1);
+        }
+    }
+    let area = area_of(&w);
+    println!("opened to 90 % in {opened:?} frames, peak {peak:.4} m^2, {area:.4} m^2 after 3 s");
+    assert!(opened.is_some_and(|f| f <= 10), "it opened: {opened:?}");
+    // The gas's energy is unbounded as its area goes to zero; the limited step lets out a
+    // finite share of it, which carries the skin past the gas's area once.
+    assert!(
+        peak < 2.0 * 0.05,
+        "without being flung far past its gas's area: {peak}"
+    );
+    assert!(
+        (area / 0.05 - 1.0).abs() < 0.01,
+        "and settled at it: {area}"
+    );
+}
+
+#[test]
+fn every_kind_stays_finite_with_its_points_collapsed_to_one_spot() {
+    let (mut w, ..) = catalogue_world(1);
+    let handles = w.add_stage(Handles::new(Projection::Xpbd)).unwrap();
+    w.edit_stage(handles, |h, p| {
+        h.grab(p, 3, vec2(0.0, 0.0), Handle::rigid())
+    })
+    .unwrap();
+    // Every point (pins too) at one spot, at rest: no direction for any constraint.
+    for i in 0..w.points().len() {
+        w.set_position(i, vec2(0.5, 0.5)).unwrap();
+        w.set_velocity(i, Vec2::zeros()).unwrap();
+    }
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+        assert_eq!(w.stats().repaired_points, 0);
+    }
+    let p = w.points();
+    assert!((0..p.len()).all(|i| {
+        let x = p.position(i).unwrap();
+        x.x.is_finite() && x.y.is_finite()
+    }));
 }

@@ -21,8 +21,11 @@
 //! A step taken at the start is explicit, and stable while `(omega h)^2 = h^2 n R T W / A^2`
 //! (`W = sum w_i |dA/dp_i|^2`), the gas's stiffest mode, stays below about 4. A balloon
 //! crushed small is that stiff: beyond `(omega h)^2 = 1` the step is divided by it, which
-//! bounds the area it adds to about `A / W` of the balloon's own size, so a balloon
-//! crushed flat opens again without overshooting. A gas has no stiffness to scale and no
+//! bounds the area one substep adds to about the area the balloon has: a balloon crushed
+//! flat, whose gas's energy is unbounded, opens again to 90 % of its area in 3 frames at
+//! 8 x 2 and swings past it to 1.7 times before it settles, finite throughout
+//! (`a_balloon_crushed_flat_opens_again` in `tests/catalogue.rs`). A gas has no stiffness
+//! to scale and no
 //! constraint to project, so the set has no [`crate::Projection`]: the same step serves a
 //! world of any.
 //!
