@@ -1,5 +1,6 @@
-//! `verlet`: runs the default scene — a rope, a cloth, blobs falling onto rocks, an arm
-//! reaching — and shows it as an animated GIF, PNG frames or an SVG, or benches it.
+//! `verlet`: runs the default scene — a rope, a cloth, blobs falling onto rocks before a
+//! wall, an arm reaching — and shows it as an animated GIF, PNG frames or an SVG, or
+//! benches it.
 //!
 //! ```text
 //! verlet run [--frames N] [--size WxH] [--out FILE.gif | FILE.png | FILE.svg | DIR/]

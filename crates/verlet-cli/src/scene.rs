@@ -1,6 +1,6 @@
 //! The scene `verlet run` shows when given none: a rope swinging from a pin, a cloth hung
-//! from its top row, blobs dropped onto rocks and the ground, and an arm reaching for a
-//! target that circles.
+//! from its top row, blobs dropped onto rocks and the ground before a wall, and an arm
+//! reaching for a target that circles.
 
 use verlet_collide::parry::shape::SharedShape;
 use verlet_collide::{Collider, Colliders, Material};
@@ -49,6 +49,11 @@ impl Demo {
         let layers = Layers::add(&mut world, Projection::Xpbd)?;
         let ground = Material::new(0.2)?.with_friction(0.6, 0.5)?;
         layers.add_ground(&mut world, 0.0, ground)?;
+        // A wall at the right edge of the picture, so nothing rolls out of it.
+        let wall = verlet_collide::Plane::new(vec2(-1.0, 0.0), vec2(3.9, 0.0))?;
+        world.edit_stage(layers.planes, |p, _| {
+            Ok::<_, WorldError>(p.add(wall, ground))
+        })?;
         let colliders = world.add_stage(Colliders::new())?;
         world.edit_stage(colliders, |c, _| {
             let rock = |shape, x: f32, y: f32, angle: f32| {
@@ -75,7 +80,7 @@ impl Demo {
         // Blobs dropped onto the rocks and the ground, touching each other.
         let jelly = Material::new(0.1)?.with_friction(0.5, 0.4)?;
         let mut blobs = Vec::new();
-        for (x, y) in [(0.5, 1.2), (1.1, 2.1), (2.1, 1.4), (2.9, 2.4)] {
+        for (x, y) in [(1.35, 0.9), (1.3, 1.6), (1.5, 2.3), (2.6, 1.6)] {
             let spec = BlobSpec {
                 point_radius: 0.02,
                 ..BlobSpec::new(vec2(x, y), 0.3, 24)
@@ -112,7 +117,7 @@ impl Demo {
 
     /// The view of the scene at `width` x `height` pixels.
     pub fn view(width: u32, height: u32) -> Result<View, verlet_render::RenderError> {
-        View::fit(width, height, vec2(-4.0, -0.4), vec2(4.0, 4.0))
+        View::fit(width, height, vec2(-5.6, -0.4), vec2(4.0, 4.0))
     }
 
     /// Moves the arm's target to where it is at `time` s, then steps one frame of `dt` s.
