@@ -9,31 +9,19 @@
 use std::time::Instant;
 
 use verlet::constraints::{Handle, Handles, LimitLinks, Projection};
+use verlet::island::Couplings;
 use verlet::prelude::*;
 
 const DT: f32 = 1.0 / 60.0;
 /// The force a link of the cloth breaks at, in N.
 const BREAK: f32 = 20.0;
 
-/// How many pieces the unbroken links of `links` hold `points` in (a union-find over
-/// the links; every point is in one piece).
+/// How many pieces the unbroken links of `links` hold `points` in: the islands the stage
+/// reports for sleeping, which leave its broken links out.
 fn pieces(links: &LimitLinks, points: std::ops::Range<usize>) -> usize {
-    let mut parent: Vec<usize> = (0..points.end).collect();
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    }
-    for k in 0..links.len() {
-        if links.is_broken(k) == Some(false) {
-            let (a, b) = links.points(k).expect("k is in range");
-            let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
-            parent[ra] = rb;
-        }
-    }
-    points.filter(|&i| root(&mut parent, i) == i).count()
+    let mut islands = Couplings::new(points.end);
+    links.couple(&mut islands);
+    points.filter(|&i| islands.root(i) == Some(i)).count()
 }
 
 fn main() -> Result<(), WorldError> {

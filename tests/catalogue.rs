@@ -604,9 +604,22 @@ fn every_kind_sleeps_at_rest_and_a_pumped_balloon_wakes_alone() {
 fn the_catalogue_gives_the_same_bits_on_any_number_of_threads() {
     let run = |threads| {
         let (mut w, ..) = catalogue_world(threads);
-        for _ in 0..120 {
+        // A 192 x 192 cloth that tears under its own weight: 36,864 more points, past the
+        // world's parallel threshold, so two threads really share the step.
+        let limits = w.add_stage(LimitLinks::new(Projection::Xpbd)).unwrap();
+        let spec = ClothSpec {
+            spacing: 0.02,
+            point_mass: 0.002,
+            ..ClothSpec::new(vec2(4.0, 6.0), 192, 192)
+        };
+        scene::tearable_cloth(&mut w, limits, &spec, 2.0).unwrap();
+        for _ in 0..40 {
             w.step(DT).unwrap();
         }
+        assert!(
+            w.stage(limits).unwrap().broken_count() > 0,
+            "the cloth tore"
+        );
         w.points()
             .positions()
             .flat_map(|p| [p.x.to_bits(), p.y.to_bits()])

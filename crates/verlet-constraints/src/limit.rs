@@ -571,7 +571,7 @@ impl Stage for LimitLinks {
 
     /// Breaks every link whose force over the substep exceeded its threshold.
     fn end_substep(&mut self, _: &mut VelocitiesMut<'_>, _: &StepContext) {
-        let mut any = false;
+        let mut torn = 0;
         for &k in &self.order {
             let k = k as usize;
             let force = -self.lambda[k] * self.inv_dt2;
@@ -584,15 +584,14 @@ impl Stage for LimitLinks {
                     b: self.b[k] as usize,
                     force,
                 });
-                any = true;
+                torn += 1;
             }
         }
-        if any {
+        if torn > 0 {
             let flags = &self.broken_flag;
             self.order.retain(|&k| !flags[k as usize]);
-            self.breakable = (0..self.len())
-                .filter(|&k| !self.broken_flag[k] && self.break_force[k].is_finite())
-                .count();
+            // Only a breakable link breaks: a finite threshold was exceeded.
+            self.breakable -= torn;
             self.torn = true;
         }
     }
