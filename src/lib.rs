@@ -29,7 +29,7 @@
 //! | [`constraints`] | distance constraints, area (pressure) constraints, tethers |
 //! | [`collide`] | collisions with planes, parry2d shapes and other bodies: restitution, friction, no tunnelling |
 //! | [`ik`] | inverse kinematics: CCD and FABRIK chains with joint limits and weights |
-//! | [`world`] | the [`World`] that runs the step, the [`scene`] builders |
+//! | [`world`] | the [`World`] that runs the step and its [`Snapshot`]s, the [`scene`] builders, scene files (`file`, feature `serde`) |
 //! | [`mod@reference`] | analytic solutions the tests and benches measure against |
 
 #![deny(missing_docs)]
@@ -38,7 +38,12 @@ pub mod reference;
 
 pub use verlet_core::*;
 pub use verlet_world as world;
-pub use verlet_world::{Sleep, StageHandle, StepStats, World, WorldConfig, WorldError, scene};
+/// Scene files (feature `serde`): a world described in JSON and built in one call.
+#[cfg(feature = "serde")]
+pub use verlet_world::file;
+pub use verlet_world::{
+    Sleep, Snapshot, StageHandle, StepStats, World, WorldConfig, WorldError, scene,
+};
 
 #[cfg(feature = "collide")]
 pub use verlet_collide as collide;
@@ -54,7 +59,7 @@ pub mod prelude {
     #[cfg(all(feature = "constraints", feature = "collide", feature = "ik"))]
     pub use verlet_world::scene::Layers;
     pub use verlet_world::scene::{self, ArmSpec, BlobSpec, BlockSpec, ClothSpec, RopeSpec};
-    pub use verlet_world::{Sleep, StageHandle, World, WorldConfig, WorldError};
+    pub use verlet_world::{Sleep, Snapshot, StageHandle, World, WorldConfig, WorldError};
 
     #[cfg(feature = "collide")]
     pub use verlet_collide::{

@@ -10,22 +10,43 @@ use verlet::prelude::*;
 struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+/// Bytes allocated and not yet freed, and the most there have been since the last reset.
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
 
-// SAFETY: forwards to the system allocator, counting calls on the way.
+fn grew(bytes: usize) {
+    let live = LIVE.fetch_add(bytes, Ordering::Relaxed) + bytes;
+    PEAK.fetch_max(live, Ordering::Relaxed);
+}
+
+/// The most bytes held at once while `f` ran, beyond those held before it.
+fn peak_of<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    let base = LIVE.load(Ordering::Relaxed);
+    PEAK.store(base, Ordering::Relaxed);
+    let r = f();
+    (r, PEAK.load(Ordering::Relaxed) - base)
+}
+
+// SAFETY: forwards to the system allocator, counting calls and bytes on the way.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        grew(layout.size());
         // SAFETY: the caller's contract is passed on.
         unsafe { System.alloc(layout) }
     }
 
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
         // SAFETY: the caller's contract is passed on.
         unsafe { System.dealloc(ptr, layout) }
     }
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // Counted as the new block arriving before the old one goes, as a move would.
+        grew(new_size);
+        LIVE.fetch_sub(layout.size(), Ordering::Relaxed);
         // SAFETY: the caller's contract is passed on.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -311,4 +332,63 @@ fn steps_with_bodies_asleep_allocate_nothing() {
         "one blob sleeps throughout"
     );
     assert_eq!(during, 0, "{during} allocations in 60 steps");
+}
+
+/// Each hostile scene is refused holding no more memory than its own text's worth of
+/// parsing: a generator asking for 10^12 points, sizes that overflow, indices far out of
+/// range, an infinite value, and texts made of the smallest items the format has, each
+/// becoming the largest structure per byte of text.
+#[test]
+fn hostile_scene_files_are_refused_within_their_memory_bound() {
+    use verlet_world::file::{self, Limits, SceneError};
+    let limits = Limits::default();
+    let small = [
+        r#"{ "bodies": [ { "rope": { "segments": 1000000000000 } } ] }"#.to_string(),
+        r#"{ "bodies": [ { "cloth": { "columns": 4294967296, "rows": 4294967296 } } ] }"#.into(),
+        r#"{ "bodies": [ { "points": { "points": [ {}, {} ], "links": [ { "points": [0, 1000000000000000000] } ] } } ] }"#.into(),
+        r#"{ "bodies": [ { "blob": { "radius": 1e39 } } ] }"#.into(),
+        r#"{ "colliders": [ { "shape": { "ball": { "radius": 1e39 } } } ] }"#.into(),
+    ];
+    for text in &small {
+        let (r, peak) = peak_of(|| file::load_str(text, &limits));
+        assert!(r.is_err(), "{text}");
+        assert!(peak < 64 << 10, "{text}: {peak} bytes");
+        println!("{peak:>9} bytes at most: {}", r.unwrap_err());
+    }
+    // A megabyte of the densest items: empty points past the point limit, bodies, links.
+    let mb = 1 << 20;
+    let fill = |head: &str, item: &str, tail: &str| {
+        let n = (mb - head.len() - tail.len()) / (item.len() + 1);
+        format!("{head}{}{tail}", vec![item; n].join(","))
+    };
+    let dense = [
+        fill(
+            r#"{ "bodies": [ { "points": { "points": ["#,
+            "{}",
+            "] } } ] }",
+        ),
+        fill(r#"{ "bodies": ["#, r#"{"rope":{}}"#, "] }"),
+        fill(
+            r#"{ "bodies": [ { "points": { "points": [ {}, {} ], "links": ["#,
+            r#"{"points":[0,1]}"#,
+            "] } } ] }",
+        ),
+        fill(r#"{ "planes": ["#, "{}", "] }"),
+    ];
+    let tight = Limits {
+        max_points: 1000,
+        max_constraints: 1000,
+        ..Limits::default()
+    };
+    for text in &dense {
+        let (r, peak) = peak_of(|| file::load_str(text, &tight));
+        assert!(matches!(r, Err(SceneError::Limit { .. })), "{:?}", r.err());
+        let per_byte = peak as f64 / text.len() as f64;
+        println!(
+            "{peak:>9} bytes at most for {} bytes of text ({per_byte:.1} per byte): {}",
+            text.len(),
+            r.unwrap_err()
+        );
+        assert!(per_byte < 32.0, "{per_byte} bytes per byte of text");
+    }
 }

@@ -32,6 +32,7 @@
 
 use thiserror::Error;
 use verlet_core::island::{Couplings, SleepMask, Sleeping};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{
     CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2, math::is_finite,
 };
@@ -136,6 +137,30 @@ impl CircleRails {
 }
 
 impl Stage for CircleRails {
+    /// A snapshot of the world holds the multipliers (a sleeping bead keeps its own from
+    /// step to step) and checks the beads; the rails are structure.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        out.u32s(&self.bead);
+        out.f32s(&self.lambda);
+        out.f32(self.inv_dt2);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        input.expect_u32s("circle rails", &self.bead)?;
+        let mut lambda = vec![0.0; self.lambda.len()];
+        input.f32s_into("circle rail multipliers", &mut lambda)?;
+        let inv_dt2 = input.f32("circle rail substep")?;
+        if !(lambda.iter().all(|l| l.is_finite()) && inv_dt2.is_finite()) {
+            return Err(CoreError::BadState {
+                what: "circle rails".into(),
+                why: "a multiplier that is not finite".into(),
+            });
+        }
+        (self.lambda, self.inv_dt2) = (lambda, inv_dt2);
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "circle rails"
     }

@@ -1,18 +1,21 @@
-//! `verlet`: runs the default scene — a rope, a cloth, blobs falling onto rocks before a
-//! wall, an arm reaching — and shows it as an animated GIF, PNG frames or an SVG, or
-//! benches it.
+//! `verlet`: runs a scene file (`verlet_world::file`) or the embedded default scene — a
+//! rope, a cloth, blobs falling onto rocks before a wall, an arm reaching — and shows it as
+//! an animated GIF, PNG frames or an SVG; checks a scene file; benches a scene.
 //!
 //! ```text
-//! verlet run [--frames N] [--size WxH] [--out FILE.gif | FILE.png | FILE.svg | DIR/]
-//! verlet bench [--frames N]
+//! verlet run [SCENE] [--frames N] [--size WxH] [--out FILE.gif | FILE.png | FILE.svg | DIR/]
+//! verlet check SCENE
+//! verlet bench [SCENE] [--frames N]
 //! ```
 //!
-//! `run` steps the scene at 60 Hz (240 frames unless told), writes the pictures asked for
-//! (a GIF of every second frame, the last frame as PNG or SVG, or every frame as PNG into a
-//! directory), and prints a summary: frames, time per frame, the worst stretch of a link,
-//! area error of a blob and penetration of a point over the run, and the arm's distance
-//! from its target at the end. `bench` steps without drawing, with the per-stage clock on,
-//! and prints the time per frame and per stage.
+//! `run` steps the scene at its frame length (the file's `run.dt`, 1/60 s unless told) for
+//! its number of frames (`run.frames`, 240 unless told; `--frames` overrides), writes the
+//! pictures asked for (a GIF of every second frame, the last frame as PNG or SVG, or every
+//! frame as PNG into a directory), and prints a summary: frames, time per frame, the worst
+//! stretch of a rigid link, area error of a blob and penetration of a point over the run,
+//! and the chains' distance from their targets at the end. `check` reads and builds a file
+//! and prints what it holds, or the error with its line and column. `bench` steps without
+//! drawing, with the per-stage clock on, and prints the time per frame and per stage.
 
 mod scene;
 
@@ -26,46 +29,54 @@ use indicatif::{ProgressBar, ProgressStyle};
 use verlet_render::{Canvas, GifWriter, svg};
 use verlet_world::StageStats;
 
-use scene::{Demo, Measures};
+use scene::{Measures, Show};
 
 const USAGE: &str = "usage:
-  verlet run [--frames N] [--size WxH] [--out FILE.gif | FILE.png | FILE.svg | DIR/]
-  verlet bench [--frames N]";
+  verlet run [SCENE] [--frames N] [--size WxH] [--out FILE.gif | FILE.png | FILE.svg | DIR/]
+  verlet check SCENE
+  verlet bench [SCENE] [--frames N]";
 
 /// The most frames one command steps: an hour at 60 Hz.
 const MAX_FRAMES: u32 = 216_000;
 
-const DT: f32 = 1.0 / 60.0;
-
 /// What the command line asked for.
 struct Args {
     command: String,
-    frames: u32,
+    /// The scene file; none for the default scene.
+    scene: Option<PathBuf>,
+    /// The frames to run; none for the scene's own number (`bench`: 600).
+    frames: Option<u32>,
     size: (u32, u32),
     out: Option<PathBuf>,
 }
 
 fn parse(mut args: impl Iterator<Item = String>) -> Result<Args, String> {
     let command = args.next().ok_or("no command given")?;
-    if command != "run" && command != "bench" {
+    if !matches!(command.as_str(), "run" | "check" | "bench") {
         return Err(format!("unknown command {command:?}"));
     }
     let mut parsed = Args {
-        frames: if command == "run" { 240 } else { 600 },
         command,
+        scene: None,
+        frames: None,
         size: (480, 270),
         out: None,
     };
     while let Some(flag) = args.next() {
+        if !flag.starts_with("--") && parsed.scene.is_none() {
+            parsed.scene = Some(PathBuf::from(flag));
+            continue;
+        }
         let mut value = || args.next().ok_or(format!("{flag} needs a value"));
         match flag.as_str() {
-            "--frames" => {
+            "--frames" if parsed.command != "check" => {
                 let v = value()?;
-                parsed.frames = v
-                    .parse()
-                    .ok()
-                    .filter(|&n| (1..=MAX_FRAMES).contains(&n))
-                    .ok_or(format!("--frames takes 1 to {MAX_FRAMES}, got {v:?}"))?;
+                parsed.frames = Some(
+                    v.parse()
+                        .ok()
+                        .filter(|&n| (1..=MAX_FRAMES).contains(&n))
+                        .ok_or(format!("--frames takes 1 to {MAX_FRAMES}, got {v:?}"))?,
+                );
             }
             "--size" if parsed.command == "run" => {
                 let v = value()?;
@@ -79,7 +90,23 @@ fn parse(mut args: impl Iterator<Item = String>) -> Result<Args, String> {
             _ => return Err(format!("unknown option {flag:?} for {}", parsed.command)),
         }
     }
+    if parsed.command == "check" && parsed.scene.is_none() {
+        return Err("check needs a scene file".into());
+    }
     Ok(parsed)
+}
+
+/// The scene the command names, built.
+fn load(args: &Args) -> Result<Show, String> {
+    let shown = match &args.scene {
+        Some(path) => Show::from_path(path),
+        None => Show::default_scene(),
+    };
+    let name = args
+        .scene
+        .as_ref()
+        .map_or("the default scene".to_string(), |p| p.display().to_string());
+    shown.map_err(|e| format!("{name}: {e}"))
 }
 
 /// Where `run` writes its pictures.
@@ -121,24 +148,30 @@ fn output(out: Option<&Path>, size: (u32, u32)) -> Result<Output, String> {
 }
 
 fn run(args: &Args) -> Result<(), String> {
-    let mut demo = Demo::new().map_err(|e| e.to_string())?;
+    // The scene is checked before any file is written.
+    let mut demo = load(args)?;
+    let (dt, frames) = (
+        demo.loaded.run.dt,
+        args.frames.unwrap_or(demo.loaded.run.frames),
+    );
     let drawing = demo.drawing();
-    let view = Demo::view(args.size.0, args.size.1).map_err(|e| e.to_string())?;
+    let view = demo
+        .view(args.size.0, args.size.1)
+        .map_err(|e| e.to_string())?;
     let mut canvas = Canvas::new(view).map_err(|e| e.to_string())?;
     let mut out = output(args.out.as_deref(), args.size)?;
-    let bar = ProgressBar::new(args.frames as u64);
+    let bar = ProgressBar::new(frames as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {elapsed} ({eta} left)")
             .map_err(|e| e.to_string())?,
     );
     let (mut physics, mut measures) = (Duration::ZERO, Measures::default());
-    for frame in 0..args.frames {
+    for frame in 0..frames {
         let clock = Instant::now();
-        demo.step(frame as f32 * DT, DT)
-            .map_err(|e| e.to_string())?;
+        demo.step(dt).map_err(|e| e.to_string())?;
         physics += clock.elapsed();
         demo.measure(&mut measures).map_err(|e| e.to_string())?;
-        let last = frame + 1 == args.frames;
+        let last = frame + 1 == frames;
         let draw = match &out {
             Output::None => false,
             Output::Gif(_) => frame % 2 == 1,
@@ -147,7 +180,7 @@ fn run(args: &Args) -> Result<(), String> {
         };
         if draw {
             canvas
-                .draw(&demo.world, &drawing)
+                .draw(&demo.loaded.world, &drawing)
                 .map_err(|e| e.to_string())?;
         }
         match &mut out {
@@ -162,7 +195,7 @@ fn run(args: &Args) -> Result<(), String> {
                     .extension()
                     .is_some_and(|e| e.eq_ignore_ascii_case("svg"))
                 {
-                    svg(&demo.world, &drawing, &view)
+                    svg(&demo.loaded.world, &drawing, &view)
                         .map_err(|e| e.to_string())?
                         .into_bytes()
                 } else {
@@ -176,16 +209,16 @@ fn run(args: &Args) -> Result<(), String> {
     }
     bar.finish_and_clear();
     drop(out);
-    let w = &demo.world;
+    let w = &demo.loaded.world;
     println!(
         "| frames | time per frame | worst stretch | area error | worst penetration | IK error |"
     );
     println!("|---|---|---|---|---|---|");
     println!(
         "| {} ({:.1} s) | {:.3} ms | {:.3} % | {:.3} % | {:.2} mm | {:.1} mm |",
-        args.frames,
-        args.frames as f32 * DT,
-        physics.as_secs_f64() * 1e3 / args.frames as f64,
+        frames,
+        frames as f32 * dt,
+        physics.as_secs_f64() * 1e3 / frames as f64,
         measures.stretch * 100.0,
         measures.area_error * 100.0,
         measures.penetration.max(0.0) * 1e3,
@@ -202,15 +235,66 @@ fn run(args: &Args) -> Result<(), String> {
     Ok(())
 }
 
+fn check(args: &Args) -> Result<(), String> {
+    let demo = load(args)?;
+    let scene = Show::scene(args.scene.as_deref()).map_err(|e| e.to_string())?;
+    let l = &demo.loaded;
+    let w = &l.world;
+    let c = w.config();
+    println!(
+        "{}: a valid scene of {} points, {} bodies, {} planes and {} colliders",
+        args.scene.as_deref().unwrap_or(Path::new("-")).display(),
+        w.points().len(),
+        l.bodies.len(),
+        scene.planes.len(),
+        scene.colliders.len(),
+    );
+    println!(
+        "world: gravity ({}, {}) m/s^2, {} substeps x {} iterations, {:?} projection, sleeping {}",
+        c.gravity.x,
+        c.gravity.y,
+        c.substeps,
+        c.iterations,
+        scene.world.projection,
+        if c.sleep.is_some() { "on" } else { "off" },
+    );
+    println!(
+        "run: {} frames of {:.4} s ({:.1} s)",
+        l.run.frames,
+        l.run.dt,
+        l.run.frames as f32 * l.run.dt
+    );
+    println!("| # | body | points | links |");
+    println!("|---|---|---|---|");
+    for (k, b) in l.bodies.iter().enumerate() {
+        println!(
+            "| {k} | {} | {} | {} |",
+            b.kind,
+            b.points.len(),
+            b.links.len()
+        );
+    }
+    println!(
+        "stages, in run order: {}",
+        w.stats()
+            .stages
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(())
+}
+
 fn bench(args: &Args) -> Result<(), String> {
-    let mut demo = Demo::new().map_err(|e| e.to_string())?;
-    demo.world.set_profiling(true);
+    let mut demo = load(args)?;
+    let (dt, frames) = (demo.loaded.run.dt, args.frames.unwrap_or(600));
+    demo.loaded.world.set_profiling(true);
     let mut stages: Vec<(String, Duration)> = Vec::new();
     let clock = Instant::now();
-    for frame in 0..args.frames {
-        demo.step(frame as f32 * DT, DT)
-            .map_err(|e| e.to_string())?;
-        let stats: &[StageStats] = &demo.world.stats().stages;
+    for _ in 0..frames {
+        demo.step(dt).map_err(|e| e.to_string())?;
+        let stats: &[StageStats] = &demo.loaded.world.stats().stages;
         if stages.is_empty() {
             stages = stats
                 .iter()
@@ -221,12 +305,18 @@ fn bench(args: &Args) -> Result<(), String> {
             total.1 += s.time;
         }
     }
-    let frames = args.frames as f64;
+    let c = demo.loaded.world.config();
     println!(
-        "{} frames of the default scene, {} points, 8 x 2 at 60 Hz, profiling on",
-        args.frames,
-        demo.world.points().len()
+        "{frames} frames of {}, {} points, {} x {} at {:.0} Hz, profiling on",
+        args.scene
+            .as_ref()
+            .map_or("the default scene".into(), |p| p.display().to_string()),
+        demo.loaded.world.points().len(),
+        c.substeps,
+        c.iterations,
+        1.0 / dt,
     );
+    let frames = frames as f64;
     println!("| stage | time per frame |");
     println!("|---|---|");
     for (name, total) in &stages {
@@ -247,10 +337,10 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let done = if args.command == "run" {
-        run(&args)
-    } else {
-        bench(&args)
+    let done = match args.command.as_str() {
+        "run" => run(&args),
+        "check" => check(&args),
+        _ => bench(&args),
     };
     match done {
         Ok(()) => ExitCode::SUCCESS,
@@ -272,12 +362,19 @@ mod tests {
     #[test]
     fn the_command_line_is_read_and_bad_ones_are_refused() {
         let a = args("run --frames 30 --size 320x180 --out x.gif").unwrap();
-        assert_eq!((a.frames, a.size), (30, (320, 180)));
+        assert_eq!((a.frames, a.size), (Some(30), (320, 180)));
         assert_eq!(a.out, Some(PathBuf::from("x.gif")));
-        assert_eq!(args("bench").unwrap().frames, 600);
+        assert_eq!(a.scene, None);
+        let a = args("run pile.json --frames 30").unwrap();
+        assert_eq!(a.scene, Some(PathBuf::from("pile.json")));
+        assert_eq!(args("bench").unwrap().frames, None);
+        assert!(args("check a.json").is_ok());
         for bad in [
             "",
             "fly",
+            "check",
+            "check a.json --frames 3",
+            "run a.json b.json",
             "run --frames 0",
             "run --frames 1e12",
             "run --frames",
@@ -292,10 +389,10 @@ mod tests {
 
     #[test]
     fn the_default_scene_runs_and_holds_together() {
-        let mut demo = Demo::new().unwrap();
+        let mut demo = Show::default_scene().unwrap();
         let mut m = Measures::default();
-        for frame in 0..120 {
-            demo.step(frame as f32 * DT, DT).unwrap();
+        for _ in 0..120 {
+            demo.step(1.0 / 60.0).unwrap();
             demo.measure(&mut m).unwrap();
         }
         assert!(m.stretch < 0.05, "{m:?}");

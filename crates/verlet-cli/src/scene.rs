@@ -1,168 +1,178 @@
-//! The scene `verlet run` shows when given none: a rope swinging from a pin, a cloth hung
-//! from its top row, blobs dropped onto rocks and the ground before a wall, and an arm
-//! reaching for a target that circles.
+//! A scene loaded for the command: its world, what a picture of it shows, and what the
+//! summary measures. Without a file it is the embedded default scene
+//! (`examples/scenes/default.json`): a rope swinging from a pin, a cloth hung from its top
+//! row, blobs dropped onto rocks and the ground before a wall, and an arm reaching for a
+//! target that circles.
 
-use verlet_collide::parry::shape::SharedShape;
-use verlet_collide::{Collider, Colliders, Material};
-use verlet_constraints::Projection;
-use verlet_core::math::{Isometry2, Vec2, vec2};
+use std::path::Path;
+
+use verlet_core::math::{Vec2, vec2};
 use verlet_render::{Drawing, View};
-use verlet_world::scene::{self, ArmSpec, BlobSpec, ClothSpec, Layers, RopeSpec};
-use verlet_world::{StageHandle, World, WorldConfig, WorldError};
+use verlet_world::WorldError;
+use verlet_world::file::{self, Limits, Loaded, Scene, SceneError};
 
-/// The default scene, built and ready to step.
-pub struct Demo {
-    /// The world.
-    pub world: World,
-    layers: Layers,
-    colliders: StageHandle<Colliders>,
-    blobs: Vec<scene::Blob>,
-    arm: scene::Arm,
-    /// The links of the rope, the cloth and the arm: rigid ones, whose stretch is error.
-    rigid: Vec<std::ops::Range<usize>>,
-    /// The arm target's circle: its centre and radius, in m.
-    circle: (Vec2, f32),
+/// The scene `verlet run` shows when given none.
+pub const DEFAULT: &str = include_str!("../../../examples/scenes/default.json");
+
+/// A scene, built and ready to step.
+pub struct Show {
+    /// The scene as built.
+    pub loaded: Loaded,
 }
 
 /// What the summary table reports, each the worst over the run so far.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Measures {
-    /// The largest strain of any rigid link (the rope's, the cloth's, the arm's; a blob's
-    /// skin is compliant), `|length - rest| / rest`.
+    /// The largest strain of any rigid link (ropes', cloths', arms'; a blob's skin is
+    /// compliant), `|length - rest| / rest`.
     pub stretch: f32,
     /// The largest relative area error of any blob.
     pub area_error: f32,
-    /// The deepest any point went into the ground or a rock, in m.
+    /// The deepest any point went into a plane or a collider, in m.
     pub penetration: f32,
-    /// The arm's tip's distance from its target, in m (the last frame's).
+    /// The largest distance of a chain's tip from its target, in m (the last frame's).
     pub ik_error: f32,
 }
 
-impl Demo {
-    /// Builds the scene at the default settings (8 substeps x 2 iterations).
-    pub fn new() -> Result<Demo, WorldError> {
-        let mut world = World::new(WorldConfig {
-            damping: verlet_core::Damping::from_rate(0.2)?,
-            ..WorldConfig::default()
-        })?;
-        world.set_profiling(false);
-        let layers = Layers::add(&mut world, Projection::Xpbd)?;
-        let ground = Material::new(0.2)?.with_friction(0.6, 0.5)?;
-        layers.add_ground(&mut world, 0.0, ground)?;
-        // A wall at the right edge of the picture, so nothing rolls out of it.
-        let wall = verlet_collide::Plane::new(vec2(-1.0, 0.0), vec2(3.9, 0.0))?;
-        world.edit_stage(layers.planes, |p, _| {
-            Ok::<_, WorldError>(p.add(wall, ground))
-        })?;
-        let colliders = world.add_stage(Colliders::new())?;
-        world.edit_stage(colliders, |c, _| {
-            let rock = |shape, x: f32, y: f32, angle: f32| {
-                Collider::new(shape, Isometry2::new(vec2(x, y), angle))
-                    .map(|c| c.with_material(ground))
-            };
-            c.add(rock(SharedShape::ball(0.35), 0.6, 0.0, 0.0)?);
-            c.add(rock(SharedShape::cuboid(0.5, 0.25), 2.2, 0.15, 0.35)?);
-            Ok::<_, WorldError>(())
-        })?;
-        // A rope swinging from a pin, released horizontal.
-        let rope = scene::rope(
-            &mut world,
-            layers.links,
-            &RopeSpec::new(vec2(-3.6, 3.4), vec2(-1.8, 3.4), 24),
-        )?;
-        // A cloth hung from its top row.
-        let cloth = ClothSpec {
-            spacing: 0.08,
-            point_mass: 0.02,
-            ..ClothSpec::new(vec2(-1.2, 3.6), 14, 12)
-        };
-        let cloth = scene::cloth(&mut world, layers.links, &cloth)?;
-        // Blobs dropped onto the rocks and the ground, touching each other.
-        let jelly = Material::new(0.1)?.with_friction(0.5, 0.4)?;
-        let mut blobs = Vec::new();
-        for (x, y) in [(1.35, 0.9), (1.3, 1.6), (1.5, 2.3), (2.6, 1.6)] {
-            let spec = BlobSpec {
-                point_radius: 0.02,
-                ..BlobSpec::new(vec2(x, y), 0.3, 24)
-            };
-            blobs.push(layers.add_blob_body(&mut world, &spec, jelly)?);
-        }
-        // An arm rising from the ground, reaching for a target that circles.
-        let circle = (vec2(-2.6, 1.5), 0.6);
-        let arm = ArmSpec {
-            direction: vec2(0.0, 1.0),
-            target: circle.0 + vec2(circle.1, 0.0),
-            ..ArmSpec::new(vec2(-2.6, 0.0), 8, 0.22)
-        };
-        let arm = scene::arm(&mut world, layers.links, layers.chains, &arm)?;
-        let rigid = vec![rope.links, cloth.links, arm.links.clone()];
-        Ok(Demo {
-            rigid,
-            world,
-            layers,
-            colliders,
-            blobs,
-            arm,
-            circle,
-        })
+impl Show {
+    /// The default scene.
+    pub fn default_scene() -> Result<Show, SceneError> {
+        Show::from_text(DEFAULT)
     }
 
-    /// What a picture of the scene shows, and the view that fits it.
+    /// The scene in the file at `path`, within the default [`Limits`].
+    pub fn from_path(path: &Path) -> Result<Show, SceneError> {
+        let text = file::read_path(path, &Limits::default())?;
+        Show::from_text(&text)
+    }
+
+    fn from_text(text: &str) -> Result<Show, SceneError> {
+        let mut loaded = file::load_str(text, &Limits::default())?;
+        loaded.world.set_profiling(false);
+        Ok(Show { loaded })
+    }
+
+    /// The scene as a description, read back from `path` or the default scene's text.
+    pub fn scene(path: Option<&Path>) -> Result<Scene, SceneError> {
+        let limits = Limits::default();
+        match path {
+            Some(p) => Scene::from_json(&file::read_path(p, &limits)?, &limits),
+            None => Scene::from_json(DEFAULT, &limits),
+        }
+    }
+
+    /// What a picture of the scene shows.
     pub fn drawing(&self) -> Drawing {
+        let s = &self.loaded.stages;
         Drawing {
-            colliders: vec![self.colliders],
-            ..Drawing::layers(&self.layers)
+            links: s.links.into_iter().collect(),
+            limits: s.limits.into_iter().collect(),
+            rods: s.rods.into_iter().collect(),
+            areas: s.areas.into_iter().collect(),
+            balloons: s.balloons.into_iter().collect(),
+            planes: s.planes.into_iter().collect(),
+            colliders: s.colliders.into_iter().collect(),
+            chains: s.chains.into_iter().collect(),
+            points: true,
         }
     }
 
-    /// The view of the scene at `width` x `height` pixels.
-    pub fn view(width: u32, height: u32) -> Result<View, verlet_render::RenderError> {
-        View::fit(width, height, vec2(-5.6, -0.4), vec2(4.0, 4.0))
+    /// The view of the scene at `width` x `height` pixels: the file's, or the box around
+    /// every point, plane point and collider, with a margin.
+    pub fn view(&self, width: u32, height: u32) -> Result<View, verlet_render::RenderError> {
+        if let Some([a, b]) = self.loaded.run.view {
+            return View::fit(width, height, vec2(a[0], a[1]), vec2(b[0], b[1]));
+        }
+        let w = &self.loaded.world;
+        let mut lo = Vec2::repeat(f32::INFINITY);
+        let mut hi = Vec2::repeat(f32::NEG_INFINITY);
+        let mut take = |p: Vec2| {
+            lo = lo.inf(&p);
+            hi = hi.sup(&p);
+        };
+        let p = w.points();
+        (0..p.len())
+            .filter_map(|i| p.position(i))
+            .for_each(&mut take);
+        if let Some(planes) = self.loaded.stages.planes.and_then(|h| w.stage(h).ok()) {
+            (0..planes.len())
+                .filter_map(|k| planes.plane(k))
+                .for_each(|pl| take(pl.normal() * pl.offset()));
+        }
+        if let Some(c) = self.loaded.stages.colliders.and_then(|h| w.stage(h).ok()) {
+            for k in 0..c.len() {
+                if let Some(col) = c.collider(k) {
+                    let aabb = col.shape().compute_aabb(col.pose());
+                    take(aabb.mins.coords);
+                    take(aabb.maxs.coords);
+                }
+            }
+        }
+        if !(lo.x <= hi.x && lo.y <= hi.y) {
+            (lo, hi) = (vec2(-1.0, -1.0), vec2(1.0, 1.0));
+        }
+        let margin = Vec2::repeat(0.1 * (hi - lo).max() + 0.2);
+        View::fit(width, height, lo - margin, hi + margin)
     }
 
-    /// Moves the arm's target to where it is at `time` s, then steps one frame of `dt` s.
-    pub fn step(&mut self, time: f32, dt: f32) -> Result<(), WorldError> {
-        let (centre, radius) = self.circle;
-        let a = 1.5 * time;
-        let target = centre + vec2(a.cos(), a.sin()) * radius;
-        let chain = self.arm.chain;
-        self.world
-            .edit_stage(self.layers.chains, |c, _| c.set_target(chain, target))?;
-        self.world.step(dt)
+    /// Steps one frame of `dt` s (moving the targets that circle first).
+    pub fn step(&mut self, dt: f32) -> Result<(), WorldError> {
+        self.loaded.step(dt)
     }
 
     /// Takes the worst of `m` and the scene now.
     pub fn measure(&self, m: &mut Measures) -> Result<(), WorldError> {
-        let w = &self.world;
+        let l = &self.loaded;
+        let w = &l.world;
         let p = w.points();
-        let links = w.stage(self.layers.links)?;
-        for k in self.rigid.iter().flat_map(|r| r.clone()) {
-            if let (Some(len), Some(rest)) = (links.length(p, k), links.rest_length(k))
-                && rest > 0.0
+        if let Some(links) = l.stages.links {
+            let links = w.stage(links)?;
+            for k in l
+                .bodies
+                .iter()
+                .filter(|b| b.rigid)
+                .flat_map(|b| b.links.clone())
             {
-                m.stretch = m.stretch.max((len - rest).abs() / rest);
+                if let (Some(len), Some(rest)) = (links.length(p, k), links.rest_length(k))
+                    && rest > 0.0
+                {
+                    m.stretch = m.stretch.max((len - rest).abs() / rest);
+                }
             }
         }
-        let areas = w.stage(self.layers.areas)?;
-        for b in &self.blobs {
-            if let (Some(a), Some(t)) = (areas.area(p, b.area), areas.target_area(b.area)) {
-                m.area_error = m.area_error.max((a - t).abs() / t);
+        if let Some(areas) = l.stages.areas {
+            let areas = w.stage(areas)?;
+            for k in l.bodies.iter().filter_map(|b| b.area) {
+                if let (Some(a), Some(t)) = (areas.area(p, k), areas.target_area(k)) {
+                    m.area_error = m.area_error.max((a - t).abs() / t);
+                }
             }
         }
-        let rocks = w.stage(self.colliders)?;
+        let planes = l.stages.planes.map(|h| w.stage(h)).transpose()?;
+        let rocks = l.stages.colliders.map(|h| w.stage(h)).transpose()?;
         for i in 0..p.len() {
             let (at, r) = (
                 p.position(i).unwrap_or_default(),
                 p.radius(i).unwrap_or(0.0),
             );
-            let into_ground = r - at.y;
-            m.penetration = m.penetration.max(into_ground).max(rocks.penetration(at, r));
+            if let Some(planes) = planes {
+                for k in 0..planes.len() {
+                    if let Some(pl) = planes.plane(k) {
+                        m.penetration = m.penetration.max(r - pl.signed_distance(at));
+                    }
+                }
+            }
+            if let Some(rocks) = rocks {
+                m.penetration = m.penetration.max(rocks.penetration(at, r));
+            }
         }
-        let chains = w.stage(self.layers.chains)?;
-        let tip = p.position(self.arm.points.end - 1).unwrap_or_default();
-        m.ik_error = chains
-            .target(self.arm.chain)
-            .map_or(0.0, |t| (t - tip).norm());
+        if let Some(chains) = l.stages.chains {
+            let chains = w.stage(chains)?;
+            m.ik_error = 0.0;
+            for k in 0..chains.len() {
+                m.ik_error = m.ik_error.max(chains.tip_error(p, k).unwrap_or(0.0));
+            }
+        }
         Ok(())
     }
 }

@@ -98,6 +98,7 @@
 
 use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
 use verlet_core::math::{cross, try_normalize};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{
     CoreError, Phase, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
 };
@@ -1185,6 +1186,72 @@ fn crosses_odd(n: usize, vertex: impl Fn(usize) -> Vec2) -> bool {
 }
 
 impl Stage for Bodies {
+    /// Which points slid, the contacts and touching pairs of the last step, the pairs of
+    /// bodies that met (they share an island) and the sleeping points reached; the bodies
+    /// are checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        out.u32s(&self.members);
+        out.u32s(&self.member_start);
+        self.sliding.save_state(out);
+        self.log.save_state(out);
+        let pairs: Vec<u32> = self
+            .pairs
+            .iter()
+            .flat_map(|p| [p.first, p.second, p.force.to_bits(), p.contacts])
+            .collect();
+        out.u32s(&pairs);
+        let joined: Vec<u32> = self.joined.iter().flat_map(|&(a, b)| [a, b]).collect();
+        out.u32s(&joined);
+        out.u32s(&self.disturbed);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, points: usize) -> Result<(), CoreError> {
+        let bad = |why: &str| CoreError::BadState {
+            what: "bodies".into(),
+            why: why.into(),
+        };
+        input.expect_u32s("bodies", &self.members)?;
+        input.expect_u32s("bodies", &self.member_start)?;
+        let bodies = self.len();
+        self.sliding.load_state(input, points)?;
+        self.log.load_state(input, points, bodies)?;
+        let (mut pairs, mut joined, mut disturbed) = (Vec::new(), Vec::new(), Vec::new());
+        let most = bodies.saturating_mul(bodies);
+        input.u32s_upto("touching bodies", 4 * most, &mut pairs)?;
+        input.u32s_upto(
+            "joined bodies",
+            2 * points.saturating_mul(points).min(1 << 40),
+            &mut joined,
+        )?;
+        input.u32s_upto("disturbed points", points, &mut disturbed)?;
+        let pairs: Vec<Touching> = pairs
+            .chunks_exact(4)
+            .map(|w| Touching {
+                first: w[0],
+                second: w[1],
+                force: f32::from_bits(w[2]),
+                contacts: w[3],
+            })
+            .collect();
+        let joined: Vec<(u32, u32)> = joined.chunks_exact(2).map(|w| (w[0], w[1])).collect();
+        let body = |b: u32| (b as usize) < bodies;
+        let point = |i: u32| (i as usize) < points;
+        if !pairs
+            .iter()
+            .all(|p| body(p.first) && body(p.second) && p.force.is_finite())
+            || !joined.iter().all(|&(a, b)| point(a) && point(b))
+            || !joined.windows(2).all(|w| w[0] < w[1])
+            || !disturbed.iter().all(|&i| point(i))
+        {
+            return Err(bad("pairs or points out of range"));
+        }
+        self.pairs = pairs;
+        self.joined = joined;
+        self.disturbed = disturbed;
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "bodies"
     }

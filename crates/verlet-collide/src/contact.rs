@@ -53,7 +53,9 @@
 //! threshold do not bounce, so resting contact does not jitter. A contact that a
 //! constraint pulled away from the surface during the substep is left alone.
 
+use verlet_core::CoreError;
 use verlet_core::island::SleepMask;
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{Vec2, VelocitiesMut, math::perp};
 
 use crate::material::Material;
@@ -248,6 +250,20 @@ pub(crate) struct Sliding {
 }
 
 impl Sliding {
+    /// Writes which points slid, for a snapshot.
+    pub fn save_state(&self, out: &mut StateWriter) {
+        out.bools(&self.flags);
+    }
+
+    /// Reads back what [`Sliding::save_state`] wrote, for at most `points` points.
+    pub fn load_state(
+        &mut self,
+        input: &mut StateReader<'_>,
+        points: usize,
+    ) -> Result<(), CoreError> {
+        input.bools_upto("sliding points", points, &mut self.flags)
+    }
+
     /// Sizes the record to `n` points (new points are not sliding).
     pub fn resize(&mut self, n: usize) {
         self.flags.resize(n, false);
@@ -287,6 +303,71 @@ pub(crate) struct ContactLog {
 }
 
 impl ContactLog {
+    /// Writes the contacts of the last step (the sleeping points' among them), for a
+    /// snapshot and its queries.
+    pub fn save_state(&self, out: &mut StateWriter) {
+        let words: Vec<u32> = self
+            .all()
+            .flat_map(|c| {
+                [
+                    c.point,
+                    c.collider,
+                    c.normal.x.to_bits(),
+                    c.normal.y.to_bits(),
+                    c.depth.to_bits(),
+                    c.force.to_bits(),
+                ]
+            })
+            .collect();
+        out.u32s(&words);
+    }
+
+    /// Reads back what [`ContactLog::save_state`] wrote: contacts of points below `points`
+    /// with colliders below `colliders`, sorted. They are all the awake points' until the
+    /// world says which sleep ([`ContactLog::set_sleeping`]).
+    pub fn load_state(
+        &mut self,
+        input: &mut StateReader<'_>,
+        points: usize,
+        colliders: usize,
+    ) -> Result<(), CoreError> {
+        let mut words = Vec::new();
+        // A point touches each collider at most once a step.
+        let most = 6usize
+            .saturating_mul(points)
+            .saturating_mul(colliders.max(1));
+        input.u32s_upto("contacts", most, &mut words)?;
+        let f = f32::from_bits;
+        let contacts: Vec<Contact> = words
+            .chunks_exact(6)
+            .map(|w| Contact {
+                point: w[0],
+                collider: w[1],
+                normal: Vec2::new(f(w[2]), f(w[3])),
+                depth: f(w[4]),
+                force: f(w[5]),
+            })
+            .collect();
+        let sound = words.len() % 6 == 0
+            && contacts.windows(2).all(|w| key(&w[0]) < key(&w[1]))
+            && contacts.iter().all(|c| {
+                (c.point as usize) < points
+                    && (c.collider as usize) < colliders
+                    && [c.normal.x, c.normal.y, c.depth, c.force]
+                        .iter()
+                        .all(|v| v.is_finite())
+            });
+        if !sound {
+            return Err(CoreError::BadState {
+                what: "contacts".into(),
+                why: "not contacts of this world's points and colliders, in order".into(),
+            });
+        }
+        self.contacts = contacts;
+        self.asleep.clear();
+        Ok(())
+    }
+
     /// The points `asleep` names now sleep: their contacts of the last step are kept, and
     /// those of points awake again go (the next step finds them again).
     pub fn set_sleeping(&mut self, asleep: &SleepMask) {

@@ -11,6 +11,7 @@
 //! plane far from most points costs one dot product per point per substep.
 
 use verlet_core::island::{Couplings, SleepMask, Sleeping};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{
     CoreError, Phase, PointSlices, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
     math::{is_finite, try_normalize},
@@ -188,6 +189,43 @@ impl Planes {
 }
 
 impl Stage for Planes {
+    /// The planes (moved at run time), which points slid and the contacts of the last
+    /// step.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        let planes: Vec<f32> = self
+            .planes
+            .iter()
+            .flat_map(|p| [p.normal.x, p.normal.y, p.offset])
+            .collect();
+        out.f32s(&planes);
+        self.sliding.save_state(out);
+        self.log.save_state(out);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, points: usize) -> Result<(), CoreError> {
+        let mut v = vec![0.0; 3 * self.planes.len()];
+        input.f32s_into("planes", &mut v)?;
+        let planes: Vec<Plane> = v
+            .chunks_exact(3)
+            .map(|p| Plane {
+                normal: Vec2::new(p[0], p[1]),
+                offset: p[2],
+            })
+            .collect();
+        let unit = |p: &Plane| p.offset.is_finite() && (p.normal.norm_squared() - 1.0).abs() < 1e-4;
+        if !planes.iter().all(unit) {
+            return Err(CoreError::BadState {
+                what: "planes".into(),
+                why: "a plane without a finite offset and unit normal".into(),
+            });
+        }
+        self.sliding.load_state(input, points)?;
+        self.log.load_state(input, points, self.planes.len())?;
+        self.planes = planes;
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "planes"
     }

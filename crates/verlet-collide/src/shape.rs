@@ -79,6 +79,7 @@ use parry2d::query::Ray;
 use parry2d::shape::{ShapeType, SharedShape};
 use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
 use verlet_core::math::{Isometry2, Point2, is_finite, perp, try_normalize};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{
     CoreError, Phase, PointSlices, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
 };
@@ -724,6 +725,19 @@ impl Colliders {
     }
 }
 
+/// Sorts one point's `touches` (and their `frames`) by part, by insertion: a point
+/// touches a handful of parts at most.
+fn in_part_order(touches: &mut [Touch], frames: &mut [Frame]) {
+    for k in 1..touches.len() {
+        let mut j = k;
+        while j > 0 && touches[j - 1].target > touches[j].target {
+            touches.swap(j - 1, j);
+            frames.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+}
+
 /// The most consecutive sleeping points one query of the moving colliders covers.
 const SLEEP_CHUNK: u32 = 16;
 
@@ -764,6 +778,98 @@ impl Sleepers {
 }
 
 impl Stage for Colliders {
+    /// Where each collider is and how it moves (both change at run time, and kinematic
+    /// colliders move as they step), which points slid, the contacts of the last step and
+    /// the sleeping points a collider reached.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        let pose = |p: &Isometry2| {
+            let t = p.translation.vector;
+            [t.x, t.y, p.rotation.re, p.rotation.im]
+        };
+        let mut v: Vec<f32> = Vec::with_capacity(8 * self.colliders.len());
+        for c in &self.colliders {
+            v.extend(pose(&c.pose));
+            match c.motion {
+                Motion::Static => v.extend([0.0, 0.0, 0.0, 0.0]),
+                Motion::Kinematic { linear, angular } => {
+                    v.extend([1.0, linear.x, linear.y, angular])
+                }
+            }
+        }
+        out.f32s(&v);
+        let parts: Vec<f32> = self
+            .parts
+            .iter()
+            .flat_map(|p| pose(&p.pose).into_iter().chain(pose(&p.prev)))
+            .collect();
+        out.f32s(&parts);
+        self.sliding.save_state(out);
+        self.log.save_state(out);
+        out.u32s(&self.disturbed);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, points: usize) -> Result<(), CoreError> {
+        let bad = |why: &str| CoreError::BadState {
+            what: "colliders".into(),
+            why: why.into(),
+        };
+        let pose = |p: &[f32]| -> Result<Isometry2, CoreError> {
+            let rotation =
+                parry2d::na::UnitComplex::new_unchecked(parry2d::na::Complex::new(p[2], p[3]));
+            let pose = Isometry2::from_parts(Vec2::new(p[0], p[1]).into(), rotation);
+            check_pose(&pose).map_err(|e| CoreError::BadState {
+                what: "collider poses".into(),
+                why: e.to_string(),
+            })?;
+            Ok(pose)
+        };
+        let mut v = vec![0.0; 8 * self.colliders.len()];
+        input.f32s_into("colliders", &mut v)?;
+        let mut moved = Vec::with_capacity(self.colliders.len());
+        for (c, w) in self.colliders.iter().zip(v.chunks_exact(8)) {
+            let kinematic = matches!(c.motion, Motion::Kinematic { .. });
+            if kinematic != (w[4] == 1.0) || !(w[4] == 0.0 || w[4] == 1.0) {
+                return Err(bad(
+                    "a static collider where the world has a kinematic one, or the other way",
+                ));
+            }
+            let motion = if kinematic {
+                let (linear, angular) = (Vec2::new(w[5], w[6]), w[7]);
+                check_velocity(linear, angular).map_err(|e| bad(&e.to_string()))?;
+                Motion::Kinematic { linear, angular }
+            } else {
+                Motion::Static
+            };
+            moved.push((pose(&w[..4])?, motion));
+        }
+        let mut p = vec![0.0; 8 * self.parts.len()];
+        input.f32s_into("collider parts", &mut p)?;
+        let parts = p
+            .chunks_exact(8)
+            .map(|w| Ok((pose(&w[..4])?, pose(&w[4..])?)))
+            .collect::<Result<Vec<_>, CoreError>>()?;
+        self.sliding.load_state(input, points)?;
+        self.log.load_state(input, points, self.colliders.len())?;
+        let mut disturbed = Vec::new();
+        input.u32s_upto("disturbed points", points, &mut disturbed)?;
+        if disturbed.iter().any(|&i| i as usize >= points) {
+            return Err(bad("a disturbed point out of range"));
+        }
+        for (c, (pose, motion)) in self.colliders.iter_mut().zip(moved) {
+            (c.pose, c.motion) = (pose, motion);
+        }
+        for (part, (pose, prev)) in self.parts.iter_mut().zip(parts) {
+            (part.pose, part.prev) = (pose, prev);
+        }
+        self.disturbed = disturbed;
+        // The trees are built again from the parts' bounds; the contacts each point finds
+        // come in the parts' order whatever the trees' shape (see `begin_substep`).
+        self.stale = true;
+        self.sleepers_stale = true;
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "colliders"
     }
@@ -875,6 +981,7 @@ impl Stage for Colliders {
                 let grow = points.radius(i).max(skin) + d.norm() + margin;
                 let (a, b) = (Point2::from(s), Point2::from(points.position(i)));
                 let aabb = Aabb::new(a.inf(&b), a.sup(&b)).loosened(grow);
+                let found = touches.len();
                 for tree in [&*fixed, &*moving] {
                     tree.overlapping(&aabb, |j| {
                         let part = &parts[j as usize];
@@ -893,6 +1000,11 @@ impl Stage for Colliders {
                         });
                     });
                 }
+                // The point's contacts in the parts' order, not the order the trees give:
+                // a tree's shape depends on how it was built and patched, and the contacts
+                // of one point are solved in turn, so the same scene gives the same bits
+                // however its trees came about (a snapshot restored builds them anew).
+                in_part_order(&mut touches[found..], &mut frames[found..]);
             }
         }
     }

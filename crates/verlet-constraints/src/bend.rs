@@ -51,6 +51,7 @@ use std::ops::Range;
 
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
 use verlet_core::math::{perp, signed_angle};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::Projection;
@@ -59,9 +60,15 @@ use crate::distance::{
     MIN_LENGTH, check_compliance, check_constraint, check_point, check_stiffness,
 };
 use crate::error::ConstraintError;
+use crate::group::{load_values, save_values};
 
 /// The parameters of one bend.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct Bend {
     /// The rest angle in rad, in [-pi, pi], counter-clockwise from the first segment to
     /// the second. `None` measures the current angle, so the bend starts satisfied.
@@ -415,6 +422,24 @@ impl BendConstraints {
 }
 
 impl Stage for BendConstraints {
+    /// The rest angles and the multipliers of the last substep; the bends are checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        for v in [&self.a, &self.b, &self.c] {
+            out.u32s(v);
+        }
+        save_values(out, &self.rest, &self.lambda, self.inv_dt2);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        for v in [&self.a, &self.b, &self.c] {
+            input.expect_u32s("bends", v)?;
+        }
+        (self.rest, self.lambda, self.inv_dt2) =
+            load_values(input, "bend rest angles", (self.len(), self.len()), false)?;
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "bend"
     }

@@ -29,12 +29,14 @@ use std::ops::Range;
 
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
 use verlet_core::math::solve_tridiagonal;
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::Projection;
 use crate::chain::{CHAIN_LANES, ForestCheck, Solver, TreeLayout, TreeLink, layout};
 use crate::colour::{ColourLayout, Param};
 use crate::error::ConstraintError;
+use crate::group::{load_values, save_values};
 use crate::lanes::{F4, M4};
 
 /// Below this length (m) two points are treated as coincident: no direction, no correction.
@@ -42,6 +44,11 @@ pub(crate) const MIN_LENGTH: f32 = 1e-9;
 
 /// The parameters of one distance constraint.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct Link {
     /// Rest length in m (>= 0). `None` measures the current distance, so the constraint
     /// starts satisfied.
@@ -192,6 +199,9 @@ pub struct DistanceConstraints {
     awake: Option<Box<AwakeLinks>>,
     /// What the edits since the world last asked touched ([`Stage::take_edit`]).
     edits: EditLog,
+    /// The multipliers a snapshot restored, which [`force`](Self::force) reports until the
+    /// next substep finds its own (the solver's layouts are built at the first substep).
+    restored: Option<Vec<f32>>,
 }
 
 /// The solver a set runs: what [`Solver::Auto`] resolves to, or the one asked for.
@@ -393,6 +403,7 @@ impl DistanceConstraints {
 
     /// Appends a checked link.
     fn push(&mut self, ia: u32, ib: u32, rest: f32, stiffness: f32, compliance: f32) {
+        self.restored = None;
         self.loops = None;
         self.colours_dirty = true;
         self.mesh_dirty = true;
@@ -428,6 +439,7 @@ impl DistanceConstraints {
 
     /// Removes every constraint from index `len` on, to undo a partly built body.
     pub fn truncate(&mut self, len: usize) {
+        self.restored = None;
         self.fold_awake();
         let removed = len.min(self.len())..self.len();
         let ends = removed.flat_map(|k| [self.a[k] as usize, self.b[k] as usize]);
@@ -588,6 +600,9 @@ impl DistanceConstraints {
 
     /// The multiplier constraint `k` accumulated over the last substep.
     fn multiplier(&self, k: usize) -> f32 {
+        if let Some(m) = &self.restored {
+            return m[k];
+        }
         match self.coloured_slot(k) {
             Some(s) => self.colours.lambda[s],
             None if self.solver == InUse::Coloured => 0.0, // added since the last substep
@@ -1688,6 +1703,41 @@ fn eliminate(sc: &mut TreeScratch, trees: &TreeLayout, t: usize) -> bool {
 }
 
 impl Stage for DistanceConstraints {
+    /// The rest lengths (which muscles edit) and the multipliers of the last substep;
+    /// the links themselves are checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        out.u32s(&self.a);
+        out.u32s(&self.b);
+        let multipliers: Vec<f32> = (0..self.len()).map(|k| self.multiplier(k)).collect();
+        save_values(out, &self.rest, &multipliers, self.inv_dt2);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        input.expect_u32s("distance constraints", &self.a)?;
+        input.expect_u32s("distance constraints", &self.b)?;
+        let (rest, multipliers, inv_dt2) = load_values(
+            input,
+            "distance rest lengths",
+            (self.len(), self.len()),
+            true,
+        )?;
+        for (k, &r) in rest.iter().enumerate() {
+            if r.to_bits() != self.rest[k].to_bits() {
+                self.set_rest_length(k, r)
+                    .map_err(|e| CoreError::BadState {
+                        what: "distance rest lengths".into(),
+                        why: e.to_string(),
+                    })?;
+            }
+        }
+        // A restore is not an edit: nothing wakes for it.
+        self.edits = EditLog::default();
+        self.inv_dt2 = inv_dt2;
+        self.restored = Some(multipliers);
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "distance"
     }
@@ -1732,6 +1782,7 @@ impl Stage for DistanceConstraints {
 
     fn begin_substep(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
         self.inv_dt2 = ctx.inv_dt2;
+        self.restored = None;
         if let Some(awake) = &mut self.awake {
             return awake.links.begin_substep(points, ctx);
         }

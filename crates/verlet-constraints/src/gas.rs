@@ -53,11 +53,12 @@
 //! ```
 
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::distance::check_constraint;
 use crate::error::ConstraintError;
-use crate::group::Groups;
+use crate::group::{Groups, load_values, save_values};
 use crate::pressure::shoelace;
 
 /// The molar gas constant `R`, in J/(mol K).
@@ -270,6 +271,39 @@ impl Balloons {
 }
 
 impl Stage for Balloons {
+    /// Each balloon's gas (amounts and temperatures change at run time) and the
+    /// multipliers of the last substep; the polygons are checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        self.polygons.save_structure(out);
+        let gas: Vec<f32> = self
+            .gas
+            .iter()
+            .flat_map(|g| [g.amount, g.temperature, g.ambient])
+            .collect();
+        save_values(out, &gas, &self.lambda, self.inv_dt2);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        self.polygons.check_structure("balloons", input)?;
+        let n = self.gas.len();
+        let (gas, lambda, inv_dt2) = load_values(input, "gas", (3 * n, n), true)?;
+        let gas: Vec<Gas> = gas
+            .chunks_exact(3)
+            .map(|g| Gas::new(g[0], g[1]).with_ambient(g[2]))
+            .collect();
+        if let Some(e) = gas.iter().find_map(|g| g.validate().err()) {
+            return Err(CoreError::BadState {
+                what: "gas".into(),
+                why: e.to_string(),
+            });
+        }
+        self.gas = gas;
+        self.lambda = lambda;
+        self.inv_dt2 = inv_dt2;
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "gas"
     }

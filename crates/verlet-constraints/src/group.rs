@@ -5,6 +5,7 @@ use std::ops::Range;
 
 use verlet_core::CoreError;
 use verlet_core::island::{Couplings, EditLog, Sleeping};
+use verlet_core::snapshot::{StateReader, StateWriter};
 
 use crate::distance::check_point;
 use crate::error::ConstraintError;
@@ -32,6 +33,22 @@ impl Default for Groups {
 
 impl Groups {
     /// The number of groups.
+    /// Writes the groups' members, for a snapshot to check ([`verlet_core::Stage::save_state`]).
+    pub fn save_structure(&self, out: &mut StateWriter) {
+        out.u32s(&self.indices);
+        out.u32s(&self.start);
+    }
+
+    /// Checks that a snapshot's groups are these.
+    pub fn check_structure(
+        &self,
+        what: &str,
+        input: &mut StateReader<'_>,
+    ) -> Result<(), CoreError> {
+        input.expect_u32s(what, &self.indices)?;
+        input.expect_u32s(what, &self.start)
+    }
+
     pub fn len(&self) -> usize {
         self.start.len() - 1
     }
@@ -157,5 +174,77 @@ impl Groups {
     pub fn validate(&self, what: &str, point_count: usize) -> Result<(), CoreError> {
         let all = self.indices.iter().map(|&i| i as usize);
         verlet_core::check_indices(what, all, point_count)
+    }
+}
+
+/// Reads a list of `f32` into `out` (of its length), refusing a value that is not finite,
+/// or (`non_negative`) one below 0: a snapshot's parameters, checked as a setter would.
+pub(crate) fn load_finite(
+    input: &mut StateReader<'_>,
+    what: &str,
+    out: &mut [f32],
+    non_negative: bool,
+) -> Result<(), CoreError> {
+    input.f32s_into(what, out)?;
+    match out
+        .iter()
+        .find(|v| !v.is_finite() || (non_negative && **v < 0.0))
+    {
+        Some(v) => Err(CoreError::BadState {
+            what: what.to_string(),
+            why: format!("{v} is out of range"),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Writes a stage's per-constraint values (rest lengths, angles, targets), multipliers and
+/// the last substep's `1 / h^2`: what most stages carry from step to step.
+pub(crate) fn save_values(out: &mut StateWriter, values: &[f32], lambda: &[f32], inv_dt2: f32) {
+    out.f32s(values);
+    out.f32s(lambda);
+    out.f32(inv_dt2);
+}
+
+/// Reads back what [`save_values`] wrote: `values` values (finite, and `>= 0` when
+/// `non_negative`), the multipliers of `constraints` constraints and `1 / h^2`.
+pub(crate) fn load_values(
+    input: &mut StateReader<'_>,
+    what: &str,
+    (values, constraints): (usize, usize),
+    non_negative: bool,
+) -> Result<(Vec<f32>, Vec<f32>, f32), CoreError> {
+    let (mut values, mut lambda) = (vec![0.0; values], vec![0.0; constraints]);
+    load_finite(input, what, &mut values, non_negative)?;
+    load_finite(input, what, &mut lambda, false)?;
+    Ok((values, lambda, load_inv_dt2(input, what)?))
+}
+
+/// Reads a substep's `1 / h^2`, refusing one that is not finite and >= 0.
+pub(crate) fn load_inv_dt2(input: &mut StateReader<'_>, what: &str) -> Result<f32, CoreError> {
+    let v = input.f32(what)?;
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(CoreError::BadState {
+            what: what.to_string(),
+            why: format!("{v} is out of range"),
+        })
+    }
+}
+
+/// Reads a list of vectors into `out` (of its length), refusing one that is not finite.
+pub(crate) fn load_finite_vec2s(
+    input: &mut StateReader<'_>,
+    what: &str,
+    out: &mut [verlet_core::Vec2],
+) -> Result<(), CoreError> {
+    input.vec2s_into(what, out)?;
+    match out.iter().find(|v| !verlet_core::math::is_finite(**v)) {
+        Some(v) => Err(CoreError::BadState {
+            what: what.to_string(),
+            why: format!("({}, {}) is not finite", v.x, v.y),
+        }),
+        None => Ok(()),
     }
 }

@@ -32,11 +32,13 @@
 
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
 use verlet_core::math::is_finite;
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{CoreError, PointStorage, PointsMut, Stage, StepContext, Vec2, stage::Phase};
 
 use crate::Projection;
 use crate::distance::{check_compliance, check_point, check_stiffness};
 use crate::error::ConstraintError;
+use crate::group::{load_finite_vec2s, load_inv_dt2};
 
 /// The parameters of one handle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -217,6 +219,40 @@ fn check_target(target: Vec2) -> Result<(), ConstraintError> {
 }
 
 impl Stage for Handles {
+    /// Which handles hold, their targets, where the last step left them and the
+    /// multipliers of its last substep; the points they hold are checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        out.u32s(&self.point);
+        out.bools(&self.held);
+        for v in [&self.target, &self.reached, &self.aim, &self.lambda] {
+            out.vec2s(v);
+        }
+        out.f32(self.inv_dt2);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        input.expect_u32s("handles", &self.point)?;
+        let n = self.point.len();
+        let mut held = vec![false; n];
+        input.bools_into("held handles", &mut held)?;
+        let mut v = [(); 4].map(|_| vec![Vec2::zeros(); n]);
+        for (name, list) in ["targets", "reached", "aims", "multipliers"]
+            .iter()
+            .zip(&mut v)
+        {
+            load_finite_vec2s(input, &format!("handle {name}"), list)?;
+        }
+        self.inv_dt2 = load_inv_dt2(input, "handle substep")?;
+        let [target, reached, aim, lambda] = v;
+        (self.target, self.reached, self.aim, self.lambda) = (target, reached, aim, lambda);
+        self.held = held;
+        self.order.clear();
+        self.order
+            .extend((0..n as u32).filter(|&k| self.held[k as usize]));
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "handles"
     }

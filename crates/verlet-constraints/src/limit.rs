@@ -57,6 +57,7 @@
 //! ```
 
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{
     CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, VelocitiesMut,
 };
@@ -67,6 +68,7 @@ use crate::distance::{
     MIN_LENGTH, SHAKE_MIN_COS, check_compliance, check_constraint, check_point, check_stiffness,
 };
 use crate::error::ConstraintError;
+use crate::group::{load_finite, load_inv_dt2};
 use crate::kernel::{PBD, SHAKE, XPBD};
 
 /// The parameters of one limit link.
@@ -493,6 +495,72 @@ impl LimitLinks {
 }
 
 impl Stage for LimitLinks {
+    /// Which links broke, the breaks of the last step and the multipliers of its last
+    /// substep; the links are checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        out.u32s(&self.a);
+        out.u32s(&self.b);
+        out.bools(&self.broken_flag);
+        out.f32s(&self.lambda);
+        out.f32(self.inv_dt2);
+        let events: Vec<u32> = self
+            .events
+            .iter()
+            .flat_map(|e| [e.link as u32, e.a as u32, e.b as u32, e.force.to_bits()])
+            .collect();
+        out.u32s(&events);
+        out.bool(self.torn);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        input.expect_u32s("limit links", &self.a)?;
+        input.expect_u32s("limit links", &self.b)?;
+        let n = self.len();
+        let (mut broken, mut lambda) = (vec![false; n], vec![0.0; n]);
+        input.bools_into("broken links", &mut broken)?;
+        load_finite(input, "limit multipliers", &mut lambda, false)?;
+        let inv_dt2 = load_inv_dt2(input, "limit substep")?;
+        let mut words = Vec::new();
+        input.u32s_upto("breaks", 4 * n, &mut words)?;
+        let events: Vec<Broken> = words
+            .chunks_exact(4)
+            .map(|w| Broken {
+                link: w[0] as usize,
+                a: w[1] as usize,
+                b: w[2] as usize,
+                force: f32::from_bits(w[3]),
+            })
+            .collect();
+        let torn = input.bool("tear")?;
+        let fits = |e: &Broken| {
+            e.link < n
+                && broken[e.link]
+                && (e.a, e.b) == (self.a[e.link] as usize, self.b[e.link] as usize)
+                && e.force.is_finite()
+        };
+        if words.len() % 4 != 0 || !events.iter().all(fits) {
+            return Err(CoreError::BadState {
+                what: "breaks".into(),
+                why: "a break of a link that is not broken".into(),
+            });
+        }
+        self.broken_flag = broken;
+        self.lambda = lambda;
+        self.inv_dt2 = inv_dt2;
+        self.events.clear();
+        self.events.extend(events);
+        self.torn = torn;
+        self.breakable = (0..n)
+            .filter(|&k| !self.broken_flag[k] && self.break_force[k].is_finite())
+            .count();
+        self.some_asleep = false;
+        self.order.clear();
+        self.order
+            .extend((0..n as u32).filter(|&k| !self.broken_flag[k as usize]));
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "limits"
     }

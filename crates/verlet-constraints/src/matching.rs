@@ -47,6 +47,7 @@ use std::f32::consts::TAU;
 
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
 use verlet_core::math::{cross, rotate};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::Projection;
@@ -297,6 +298,16 @@ impl ShapeMatching {
 }
 
 impl Stage for ShapeMatching {
+    /// Nothing carries from one step to the next but the points; the shapes are checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        self.shapes.save_structure(out);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        self.shapes.check_structure("shapes", input)
+    }
+
     fn name(&self) -> &str {
         "shape matching"
     }

@@ -23,15 +23,21 @@
 //! counter-clockwise.
 
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::Projection;
 use crate::distance::{SHAKE_MIN_COS, check_compliance, check_constraint, check_stiffness};
 use crate::error::ConstraintError;
-use crate::group::Groups;
+use crate::group::{Groups, load_values, save_values};
 
 /// The parameters of one area constraint.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct Area {
     /// Target area in m^2 (>= 0). `None` measures the polygon as it is, which must then be
     /// wound counter-clockwise with positive area.
@@ -352,6 +358,24 @@ fn curve(chords: &[(Vec2, Vec2)], weights: &[f32], along_start: bool) -> f32 {
 }
 
 impl Stage for AreaConstraints {
+    /// The target areas and the multipliers of the last substep; the polygons are checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        self.polygons.save_structure(out);
+        save_values(out, &self.target, &self.lambda, self.inv_dt2);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        self.polygons.check_structure("area polygons", input)?;
+        (self.target, self.lambda, self.inv_dt2) = load_values(
+            input,
+            "area targets",
+            (self.target.len(), self.target.len()),
+            true,
+        )?;
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "area"
     }

@@ -19,6 +19,11 @@
 ///   It needs the constraints converged each substep (enough iterations, or the direct
 ///   chain solver) to pay off.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
 pub enum Projection {
     /// Plain PBD with per-constraint stiffness in [0, 1].
     Pbd,

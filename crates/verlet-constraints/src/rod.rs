@@ -47,13 +47,14 @@
 
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
 use verlet_core::math::{perp, signed_angle};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
 
 use crate::Projection;
 use crate::bend::{Bend, wrap};
 use crate::distance::{Link, MIN_LENGTH, check_constraint};
 use crate::error::ConstraintError;
-use crate::group::Groups;
+use crate::group::{Groups, load_values, save_values};
 
 /// How many constraints after it one constraint of a rod shares points with.
 const BAND: usize = 5;
@@ -457,6 +458,25 @@ impl Rods {
 }
 
 impl Stage for Rods {
+    /// The rest lengths and angles and the multipliers of the last substep; the rods are
+    /// checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        self.chains.save_structure(out);
+        save_values(out, &self.rest, &self.lambda, self.inv_dt2);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        self.chains.check_structure("rods", input)?;
+        (self.rest, self.lambda, self.inv_dt2) = load_values(
+            input,
+            "rod rest values",
+            (self.rest.len(), self.rest.len()),
+            false,
+        )?;
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "rods"
     }

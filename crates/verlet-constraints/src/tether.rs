@@ -43,11 +43,13 @@ use std::collections::BinaryHeap;
 use std::ops::Range;
 
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext};
 
 use crate::DistanceConstraints;
 use crate::distance::{MIN_LENGTH, check_point, check_rest};
 use crate::error::ConstraintError;
+use crate::group::load_finite;
 
 /// A set of tethers, solved as one stage: each holds a point within a maximum distance of
 /// an anchor (usually a pinned point).
@@ -280,6 +282,24 @@ impl Tethers {
 }
 
 impl Stage for Tethers {
+    /// The longest each tether lets its point go (set at run time); the tethers are
+    /// checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        out.u32s(&self.point);
+        out.u32s(&self.anchor);
+        out.f32s(&self.max);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        input.expect_u32s("tethers", &self.point)?;
+        input.expect_u32s("tethers", &self.anchor)?;
+        let mut max = vec![0.0; self.max.len()];
+        load_finite(input, "tether lengths", &mut max, true)?;
+        self.max = max;
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "tethers"
     }

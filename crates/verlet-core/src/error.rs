@@ -74,4 +74,19 @@ pub enum CoreError {
         /// The step length as given, in s.
         dt: f32,
     },
+    /// A saved state does not fit the receiver: it is truncated, corrupt, or of a stage or
+    /// world of another structure ([`crate::snapshot`]).
+    #[error("the saved state of {what} does not fit: {why}")]
+    BadState {
+        /// What was being read, e.g. "distance rest lengths".
+        what: String,
+        /// Why it does not fit.
+        why: String,
+    },
+    /// A stage cannot save its state ([`crate::Stage::save_state`] is not implemented).
+    #[error("stage {stage:?} cannot save or restore its state")]
+    NoState {
+        /// The stage's name.
+        stage: String,
+    },
 }

@@ -70,6 +70,7 @@ pub mod math;
 #[cfg(feature = "parallel")]
 pub mod parallel;
 pub mod points;
+pub mod snapshot;
 pub mod stage;
 
 pub use damping::Damping;

@@ -38,6 +38,7 @@ use std::ops::Range;
 use crate::column::Column;
 use crate::error::CoreError;
 use crate::math::{Vec2, is_finite};
+use crate::snapshot::{StateReader, StateWriter};
 
 /// How heavy a point is.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -442,6 +443,72 @@ impl Points {
     #[inline]
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()
+    }
+
+    /// Writes every column of every point (positions, velocities, inverse masses, radii,
+    /// accumulated forces, rest positions), bit for bit, for a snapshot
+    /// ([`crate::snapshot`]).
+    pub fn save_state(&self, out: &mut StateWriter) {
+        out.u64(self.len() as u64);
+        for c in self.column_slices() {
+            out.f32s(c);
+        }
+    }
+
+    /// Reads back what [`save_state`](Points::save_state) wrote, onto as many points. A
+    /// state of another number of points, or with a value no point may hold (a position
+    /// that is not finite, a negative inverse mass or radius), is refused; the columns
+    /// read before the refusal keep what was read, and the caller restores them.
+    pub fn load_state(&mut self, input: &mut StateReader<'_>) -> Result<(), CoreError> {
+        let n = input.u64("the number of points")?;
+        if n != self.len() as u64 {
+            return Err(CoreError::BadState {
+                what: "points".into(),
+                why: format!("{n} points where the world has {}", self.len()),
+            });
+        }
+        const NAMES: [&str; 10] = [
+            "x",
+            "y",
+            "vx",
+            "vy",
+            "inverse mass",
+            "radius",
+            "fx",
+            "fy",
+            "rx",
+            "ry",
+        ];
+        for (name, c) in NAMES.into_iter().zip(self.columns()) {
+            input.f32s_into(name, c)?;
+            let sign_free = matches!(name, "inverse mass" | "radius");
+            if let Some(bad) = c
+                .iter()
+                .find(|v| !v.is_finite() || (sign_free && **v < 0.0))
+            {
+                return Err(CoreError::BadState {
+                    what: format!("point {name}s"),
+                    why: format!("{bad} is not a value a point may hold"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Every column, read-only, in the order of [`Points::columns`].
+    fn column_slices(&self) -> [&[f32]; 10] {
+        [
+            &self.x,
+            &self.y,
+            &self.vx,
+            &self.vy,
+            &self.inv_mass,
+            &self.radius,
+            &self.fx,
+            &self.fy,
+            &self.rx,
+            &self.ry,
+        ]
     }
 
     /// Adds a point and returns its index.

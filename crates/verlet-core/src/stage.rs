@@ -15,6 +15,7 @@ use crate::error::CoreError;
 use crate::island::{Couplings, Edit, Sleeping};
 use crate::math::Vec2;
 use crate::points::{PointSlices, PointsMut, VelocitiesMut};
+use crate::snapshot::{StateReader, StateWriter};
 
 /// Where in each solver iteration a stage runs. Stages run in this order, and in the order
 /// they were added within one phase.
@@ -267,6 +268,37 @@ pub trait Stage: Any + Send {
     /// strain.
     fn strained(&self, points: &PointSlices<'_>, factor: f32, report: &mut dyn FnMut(usize, f32)) {
         let _ = (points, factor, report);
+    }
+
+    /// Writes what the stage carries from one step to the next, for a world's snapshot
+    /// ([`crate::snapshot`]): whatever a step reads that an earlier step wrote (friction
+    /// state, held poses, breaks, the targets and amounts set at run time) and what its
+    /// queries report (multipliers, contacts), enough that a stage of the same structure
+    /// given it steps on bit for bit as this one would. Structure (which points each
+    /// constraint joins) is written to be checked, not restored. The default refuses: a
+    /// world with a stage that cannot save its state cannot be snapshotted.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        let _ = out;
+        Err(CoreError::NoState {
+            stage: self.name().to_string(),
+        })
+    }
+
+    /// Reads back what [`save_state`](Stage::save_state) wrote, in a world of `point_count`
+    /// points. A state that does not fit
+    /// (another structure, truncated, corrupt) is refused with [`CoreError::BadState`]; the
+    /// world then restores the state it had, so a stage may refuse halfway. After a load
+    /// the world tells the stage which points sleep ([`set_sleeping`](Stage::set_sleeping))
+    /// as after any change of them.
+    fn load_state(
+        &mut self,
+        input: &mut StateReader<'_>,
+        point_count: usize,
+    ) -> Result<(), CoreError> {
+        let _ = (input, point_count);
+        Err(CoreError::NoState {
+            stage: self.name().to_string(),
+        })
     }
 }
 

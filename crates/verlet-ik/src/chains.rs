@@ -21,6 +21,7 @@
 //! into a swing at the tip, and CCD under gravity wandered by centimetres with it.
 
 use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
+use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{
     CoreError, Phase, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2,
     math::{is_finite, signed_angle, try_normalize},
@@ -576,6 +577,46 @@ fn check_frame(chain: &[u32], frame: RootFrame, point_count: usize) -> Result<()
 }
 
 impl Stage for IkChains {
+    /// The targets (set every frame), the poses chains hold and their iterations; the
+    /// chains are checked.
+    fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
+        out.u32s(&self.indices);
+        out.u32s(&self.start);
+        let targets: Vec<Vec2> = self.specs.iter().map(|s| s.target).collect();
+        out.vec2s(&targets);
+        out.vec2s(&self.hold);
+        out.bools(&self.holding);
+        out.u32s(&self.iterations);
+        Ok(())
+    }
+
+    fn load_state(&mut self, input: &mut StateReader<'_>, _: usize) -> Result<(), CoreError> {
+        input.expect_u32s("IK chains", &self.indices)?;
+        input.expect_u32s("IK chains", &self.start)?;
+        let (chains, n) = (self.specs.len(), self.indices.len());
+        let (mut targets, mut hold) = (vec![Vec2::zeros(); chains], vec![Vec2::zeros(); n]);
+        let (mut holding, mut iterations) = (vec![false; chains], vec![0u32; chains]);
+        input.vec2s_into("IK targets", &mut targets)?;
+        input.vec2s_into("IK poses", &mut hold)?;
+        input.bools_into("IK holding", &mut holding)?;
+        input.u32s_into("IK iterations", &mut iterations)?;
+        if !targets
+            .iter()
+            .chain(&hold)
+            .all(|v| v.x.is_finite() && v.y.is_finite())
+        {
+            return Err(CoreError::BadState {
+                what: "IK chains".into(),
+                why: "a target or pose that is not finite".into(),
+            });
+        }
+        for (s, t) in self.specs.iter_mut().zip(targets) {
+            s.target = t;
+        }
+        (self.hold, self.holding, self.iterations) = (hold, holding, iterations);
+        Ok(())
+    }
+
     fn name(&self) -> &str {
         "ik"
     }

@@ -104,6 +104,10 @@ pub enum WorldError {
         /// What validation found.
         source: CoreError,
     },
+    /// Bytes that are not a whole, undamaged snapshot, or a snapshot of another world
+    /// ([`crate::Snapshot`]).
+    #[error("bad snapshot: {0}")]
+    BadSnapshot(String),
     /// A point-level error.
     #[error(transparent)]
     Point(#[from] CoreError),

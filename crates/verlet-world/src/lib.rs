@@ -34,6 +34,8 @@
 #![deny(missing_docs)]
 
 pub mod error;
+#[cfg(feature = "serde")]
+pub mod file;
 pub mod health;
 pub mod scene;
 mod sleep;
@@ -45,5 +47,5 @@ pub use health::{Energy, EnergyBound, Health, HealthCheck, Strain};
 pub use stats::{StageStats, StepStats};
 pub use world::{
     DEFAULT_MAX_POINTS, FLUSH_EVERY, MAX_ITERATIONS, MAX_SUBSTEPS, MAX_THREADS, MIN_SUBSTEP,
-    PARALLEL_MIN_POINTS, Sleep, StageHandle, World, WorldConfig, step_all,
+    PARALLEL_MIN_POINTS, Sleep, Snapshot, StageHandle, World, WorldConfig, step_all,
 };

@@ -1,7 +1,8 @@
 //! The world's islands, and which of them sleep (see [`verlet_core::island`]).
 
-use verlet_core::PointSlicesMut;
 use verlet_core::island::{Couplings, SleepMask, Sleeping};
+use verlet_core::snapshot::{StateReader, StateWriter};
+use verlet_core::{CoreError, PointSlicesMut};
 
 use crate::world::Sleep;
 
@@ -67,6 +68,15 @@ impl Islands {
             }
         });
         true
+    }
+
+    /// Fills the mask of sleeping points from the islands now, whether or not they changed
+    /// since the last [`Islands::settle`], which still reports a change it has not.
+    pub fn refill(&mut self) {
+        let pending = self.pending;
+        self.pending = true;
+        self.settle();
+        self.pending = pending;
     }
 
     /// The number of islands.
@@ -177,6 +187,19 @@ impl Islands {
             }
         }
 
+        self.install(of, run_start, runs, size, still_for, asleep);
+    }
+
+    /// Takes the islands' tables and recounts what sleeps.
+    fn install(
+        &mut self,
+        of: Vec<u32>,
+        run_start: Vec<u32>,
+        runs: Vec<Run>,
+        size: Vec<u32>,
+        still_for: Vec<f32>,
+        asleep: Vec<bool>,
+    ) {
         self.of = of;
         self.run_start = run_start;
         self.runs = runs;
@@ -214,6 +237,66 @@ impl Islands {
             self.sleeping_points -= size;
         }
         self.pending = true;
+    }
+
+    /// Writes the islands' tables and clocks, for a snapshot.
+    pub fn save_state(&self, out: &mut StateWriter) {
+        out.bool(self.stale);
+        out.bool(self.pending);
+        out.u32s(&self.of);
+        out.u32s(&self.run_start);
+        let runs: Vec<u32> = self.runs.iter().flat_map(|&(a, b)| [a, b]).collect();
+        out.u32s(&runs);
+        out.u32s(&self.size);
+        out.f32s(&self.still_for);
+        out.bools(&self.asleep);
+    }
+
+    /// Reads back what [`Islands::save_state`] wrote for a world of `points` points,
+    /// refusing tables that do not describe islands of those points. Nothing is changed
+    /// unless every table fits.
+    pub fn load_state(
+        &mut self,
+        input: &mut StateReader<'_>,
+        points: usize,
+    ) -> Result<(), CoreError> {
+        let bad = |why: &str| CoreError::BadState {
+            what: "islands".into(),
+            why: why.into(),
+        };
+        let (stale, pending) = (input.bool("islands")?, input.bool("islands")?);
+        let (mut of, mut run_start, mut runs, mut size) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        input.u32s_upto("island of each point", points, &mut of)?;
+        input.u32s_upto("island runs", points + 1, &mut run_start)?;
+        input.u32s_upto("island runs", 2 * points, &mut runs)?;
+        input.u32s_upto("island sizes", points, &mut size)?;
+        let islands = size.len();
+        let mut still_for = vec![0.0; islands];
+        let mut asleep = vec![false; islands];
+        input.f32s_into("island clocks", &mut still_for)?;
+        input.bools_into("island sleep", &mut asleep)?;
+        let runs: Vec<Run> = runs.chunks_exact(2).map(|r| (r[0], r[1])).collect();
+        // Built before, or never: every point on an island, the runs cover the islands.
+        let built = !of.is_empty() || islands == 0;
+        if !built
+            || (of.len() != points && !of.is_empty())
+            || of.iter().any(|&k| k as usize >= islands)
+            || (islands > 0 && run_start.len() != islands + 1)
+            || run_start.windows(2).any(|w| w[0] > w[1])
+            || run_start.last().is_some_and(|&e| e as usize != runs.len())
+            || runs.iter().any(|&(a, b)| a >= b || b as usize > points)
+            || size.iter().map(|&n| n as usize).sum::<usize>() != of.len()
+            || still_for.iter().any(|t| !(t.is_finite() && *t >= 0.0))
+        {
+            return Err(bad(
+                "the tables do not describe islands of the world's points",
+            ));
+        }
+        self.stale = stale;
+        self.install(of, run_start, runs, size, still_for, asleep);
+        self.pending = pending;
+        Ok(())
     }
 
     /// Wakes every island.

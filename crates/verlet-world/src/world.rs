@@ -211,6 +211,9 @@ struct Entry {
     couples: bool,
 }
 
+mod snapshot;
+pub use snapshot::Snapshot;
+
 static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
 
 /// Points, the stages that act on them, and the step that runs it all.
