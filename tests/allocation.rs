@@ -141,6 +141,7 @@ fn steps_allocate_nothing_once_warm() {
     steps_with_bodies_asleep_allocate_nothing();
     touching_bodies_allocate_nothing_once_warm();
     the_catalogue_allocates_nothing_once_warm();
+    hostile_scene_files_are_refused_within_their_memory_bound();
 }
 
 /// A cloth of limit links torn by a hand of drag handles while it tears, a stiff rope, a
@@ -337,8 +338,8 @@ fn steps_with_bodies_asleep_allocate_nothing() {
 /// Each hostile scene is refused holding no more memory than its own text's worth of
 /// parsing: a generator asking for 10^12 points, sizes that overflow, indices far out of
 /// range, an infinite value, and texts made of the smallest items the format has, each
-/// becoming the largest structure per byte of text.
-#[test]
+/// becoming the largest structure per byte of text. Run from the one test of this binary:
+/// another test running beside it would count its bytes in.
 fn hostile_scene_files_are_refused_within_their_memory_bound() {
     use verlet_world::file::{self, Limits, SceneError};
     let limits = Limits::default();

@@ -446,7 +446,8 @@ impl Points {
     }
 
     /// Writes every column of every point (positions, velocities, inverse masses, radii,
-    /// accumulated forces, rest positions), bit for bit, for a snapshot
+    /// accumulated forces, the parts of positions below `f32` resolution), bit for bit, for
+    /// a snapshot
     /// ([`crate::snapshot`]).
     pub fn save_state(&self, out: &mut StateWriter) {
         out.u64(self.len() as u64);

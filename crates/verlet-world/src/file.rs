@@ -47,8 +47,8 @@
 //!   counted from the body's first point.
 //! - `planes` ([`PlaneSpec`]) and `colliders` ([`ColliderSpec`], parry2d shapes).
 //!
-//! Positions are `[x, y]` in m. `examples/scenes/` holds a file of each kind; each is loaded
-//! by a test. [`Scene::to_json`] writes a scene back; loading what it writes gives the same
+//! Positions are `[x, y]` in m. `examples/scenes/` holds example files (`catalogue.json`
+//! uses every kind); each is loaded by a test. [`Scene::to_json`] writes a scene back; loading what it writes gives the same
 //! scene and the same world.
 //!
 //! # Hostile files
@@ -73,7 +73,7 @@ use verlet_collide::parry::shape::SharedShape;
 use verlet_collide::{Bodies, Collider, Colliders, Material, Outline, Plane, Planes};
 use verlet_constraints::{
     Area, AreaConstraints, Balloons, Bend, BendConstraints, DistanceConstraints, Gas, Handle,
-    Handles, Limit, LimitLinks, Link, Match, Projection, Rods, ShapeMatching,
+    Handles, Limit, LimitLinks, Link, Match, Projection, Rods, ShapeMatching, Tethers,
 };
 use verlet_core::math::{Isometry2, Point2, Vec2};
 use verlet_core::{Damping, Point};
@@ -245,6 +245,11 @@ pub struct Scene {
     pub planes: Vec<PlaneSpec>,
     /// Fixed parry2d shapes.
     pub colliders: Vec<ColliderSpec>,
+    /// Whether everything hung from pinned points by links gets tethers (long-range
+    /// attachments, [`scene::tethers`]): no point may get farther from its nearest pin than
+    /// its rest path along the links, so a cloth or rope cannot stretch at any budget.
+    /// Default false.
+    pub tethers: bool,
 }
 
 /// The world's settings ([`WorldConfig`]).
@@ -1308,6 +1313,8 @@ pub struct Stages {
     pub colliders: Option<StageHandle<Colliders>>,
     /// Contacts between bodies.
     pub bodies: Option<StageHandle<Bodies>>,
+    /// Tethers ([`Scene::tethers`]).
+    pub tethers: Option<StageHandle<Tethers>>,
 }
 
 /// What one body of a scene became.
@@ -1453,6 +1460,10 @@ impl Scene {
                     .edit_stage(colliders, |s, _| Ok::<_, WorldError>(s.add(collider)))
                     .map_err(at(&path))?;
             }
+        }
+        if let (true, Some(links)) = (self.tethers, stages.links) {
+            let tethers = scene::tethers(&mut loaded.world, links).map_err(at("tethers"))?;
+            loaded.stages.tethers = Some(tethers);
         }
         loaded.aim()?;
         Ok(loaded)

@@ -175,7 +175,9 @@ impl World {
     /// Puts back the state `snapshot` holds, so that the world steps on from it exactly as
     /// the world it was taken of did. Refused, with the world left as it was: a snapshot
     /// of a world of another structure (other stages, other points, other constraints),
-    /// or one whose contents do not fit ([`WorldError::BadSnapshot`], [`verlet_core::CoreError`]).
+    /// or one whose contents do not fit ([`WorldError::BadSnapshot`], [`verlet_core::CoreError`]);
+    /// and, as [`World::snapshot`] is, a world with a stage that cannot save its state (the
+    /// state it had is saved first, to go back to).
     pub fn restore(&mut self, snapshot: &Snapshot) -> Result<(), WorldError> {
         let body = snapshot.body()?;
         // The state now, to go back to if the snapshot is refused halfway.
