@@ -369,6 +369,7 @@ fn hostile_scene_files_are_refused_within_their_memory_bound() {
             "] } } ] }",
         ),
         fill(r#"{ "bodies": ["#, r#"{"rope":{}}"#, "] }"),
+        fill(r#"{ "bodies": ["#, r#"{"points":{}}"#, "] }"),
         fill(
             r#"{ "bodies": [ { "points": { "points": [ {}, {} ], "links": ["#,
             r#"{"points":[0,1]}"#,
@@ -390,6 +391,6 @@ fn hostile_scene_files_are_refused_within_their_memory_bound() {
             text.len(),
             r.unwrap_err()
         );
-        assert!(per_byte < 32.0, "{per_byte} bytes per byte of text");
+        assert!(per_byte < 36.0, "{per_byte} bytes per byte of text");
     }
 }

@@ -131,6 +131,21 @@ fn sleeping_bodies_restore_asleep_and_wake_as_they_would_have() {
 }
 
 #[test]
+fn a_snapshot_taken_between_an_edit_and_the_next_step_restores() {
+    // With sleeping on, added points wait for the next step to join an island: a snapshot
+    // taken then is still the world's, and restores onto it.
+    let mut run = load(&scene("catalogue.json"));
+    steps(&mut run, 120);
+    run.world.add_point(Point::new(vec2(0.5, 3.0))).unwrap();
+    let taken = run.world.snapshot().unwrap();
+    steps(&mut run, 30);
+    let after = bits(&run.world);
+    run.world.restore(&taken).unwrap();
+    steps(&mut run, 30);
+    assert_eq!(bits(&run.world), after);
+}
+
+#[test]
 fn a_damaged_snapshot_is_refused() {
     let mut run = load(&scene("default.json"));
     steps(&mut run, 30);

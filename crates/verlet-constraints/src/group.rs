@@ -207,7 +207,7 @@ pub(crate) fn save_values(out: &mut StateWriter, values: &[f32], lambda: &[f32],
 }
 
 /// Reads back what [`save_values`] wrote: `values` values (finite, and `>= 0` when
-/// `non_negative`), the multipliers of `constraints` constraints and `1 / h^2`.
+/// `non_negative`), the multipliers of `constraints` constraints (any value) and `1 / h^2`.
 pub(crate) fn load_values(
     input: &mut StateReader<'_>,
     what: &str,
@@ -216,7 +216,9 @@ pub(crate) fn load_values(
 ) -> Result<(Vec<f32>, Vec<f32>, f32), CoreError> {
     let (mut values, mut lambda) = (vec![0.0; values], vec![0.0; constraints]);
     load_finite(input, what, &mut values, non_negative)?;
-    load_finite(input, what, &mut lambda, false)?;
+    // Multipliers only report forces, and every substep starts them again: whatever a
+    // world that blew up holds, its own snapshot restores.
+    input.f32s_into(what, &mut lambda)?;
     Ok((values, lambda, load_inv_dt2(input, what)?))
 }
 

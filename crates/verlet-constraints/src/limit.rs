@@ -68,7 +68,7 @@ use crate::distance::{
     MIN_LENGTH, SHAKE_MIN_COS, check_compliance, check_constraint, check_point, check_stiffness,
 };
 use crate::error::ConstraintError;
-use crate::group::{load_finite, load_inv_dt2};
+use crate::group::load_inv_dt2;
 use crate::kernel::{PBD, SHAKE, XPBD};
 
 /// The parameters of one limit link.
@@ -519,7 +519,7 @@ impl Stage for LimitLinks {
         let n = self.len();
         let (mut broken, mut lambda) = (vec![false; n], vec![0.0; n]);
         input.bools_into("broken links", &mut broken)?;
-        load_finite(input, "limit multipliers", &mut lambda, false)?;
+        input.f32s_into("limit multipliers", &mut lambda)?;
         let inv_dt2 = load_inv_dt2(input, "limit substep")?;
         let mut words = Vec::new();
         input.u32s_upto("breaks", 4 * n, &mut words)?;

@@ -272,11 +272,13 @@ pub trait Stage: Any + Send {
 
     /// Writes what the stage carries from one step to the next, for a world's snapshot
     /// ([`crate::snapshot`]): whatever a step reads that an earlier step wrote (friction
-    /// state, held poses, breaks, the targets and amounts set at run time) and what its
-    /// queries report (multipliers, contacts), enough that a stage of the same structure
-    /// given it steps on bit for bit as this one would. Structure (which points each
-    /// constraint joins) is written to be checked, not restored. The default refuses: a
-    /// world with a stage that cannot save its state cannot be snapshotted.
+    /// state, held poses, breaks), what its queries report (multipliers, contacts), and the
+    /// values a program animates as the world runs (targets, rest lengths, gas amounts,
+    /// collider poses), enough that a stage of the same structure given it steps on bit for
+    /// bit as this one would. Structure (which points each constraint joins) is written to
+    /// be checked, not restored; other parameters (materials, compliances, limits, solver
+    /// settings) are the receiving stage's own. The default refuses: a world with a stage
+    /// that cannot save its state cannot be snapshotted.
     fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
         let _ = out;
         Err(CoreError::NoState {

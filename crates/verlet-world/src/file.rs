@@ -30,8 +30,9 @@
 //! syntax and type error; its grammar is small enough that an error found after parsing (a
 //! point index out of range, a limit passed) is located in the text too (see [`SceneError`]);
 //! and it has no literal for NaN or infinity, so a number in a file is finite unless it
-//! overflows `f32`, which the builders refuse. RON reads better by hand (comments, bare
-//! enum names) but is read by Rust alone; the generators below keep JSON files short.
+//! overflows `f32` and becomes infinite, which every builder refuses where it needs a
+//! finite value (a limit link's `max` may be infinite: no maximum). RON reads better by hand (comments, bare
+//! enum names) but few tools outside Rust read it; the generators below keep JSON files short.
 //!
 //! # The format
 //!
@@ -57,9 +58,10 @@
 //! and the read stops at the limit), its points and its constraints (counted from the
 //! generators' parameters, with arithmetic that cannot overflow, before anything is built).
 //! A file past them is refused, with where it asks, before anything is allocated for what
-//! it asks. The memory a load holds is then bounded twice over: parsing holds at most 24
-//! bytes per byte of text, about 100 MB at the default 4 MiB (the worst case measured, a
-//! text of nothing but empty items, by `tests/allocation.rs`), and the world built holds no
+//! it asks. The memory a load holds is then bounded twice over: parsing holds at most 36
+//! bytes per byte of text, about 150 MB at the default 4 MiB (the worst case measured, 34.5
+//! for a text of nothing but empty `points` bodies, by `tests/allocation.rs`; a body counts
+//! as a constraint, so such a list is bounded too), and the world built holds no
 //! more points and constraints than the limits allow. Raise them for bigger scenes.
 
 mod locate;
@@ -245,10 +247,10 @@ pub struct Scene {
     pub planes: Vec<PlaneSpec>,
     /// Fixed parry2d shapes.
     pub colliders: Vec<ColliderSpec>,
-    /// Whether everything hung from pinned points by links gets tethers (long-range
+    /// Whether everything hung from pinned points by distance links gets tethers (long-range
     /// attachments, [`scene::tethers`]): no point may get farther from its nearest pin than
-    /// its rest path along the links, so a cloth or rope cannot stretch at any budget.
-    /// Default false.
+    /// its rest path along the links, so a cloth or rope cannot stretch at any budget. A
+    /// tearing cloth (limit links) and a stiff rope (a rod) get none. Default false.
     pub tethers: bool,
 }
 
@@ -1134,7 +1136,9 @@ impl Scene {
         for (k, body) in self.bodies.iter().enumerate() {
             let (p, c) = body.size();
             points = points.saturating_add(p);
-            constraints = constraints.saturating_add(c);
+            // A body counts as one constraint more, so that a list of empty ones is bounded
+            // too.
+            constraints = constraints.saturating_add(c).saturating_add(1);
             let path = || format!("bodies[{k}]");
             check_limit(
                 path,
@@ -1162,7 +1166,9 @@ impl Scene {
             )?;
         }
         let planes = self.planes.len() as u64;
-        constraints = constraints.saturating_add(planes);
+        // Tethers: at most one a point.
+        let tethers = if self.tethers { points } else { 0 };
+        constraints = constraints.saturating_add(planes).saturating_add(tethers);
         check_limit(
             || "planes".to_string(),
             "constraints",
@@ -1211,10 +1217,10 @@ impl Body {
             }
             Body::Blob(b) => (b.points as u64, times(b.points, 1).saturating_add(2)),
             Body::Balloon(b) => (b.points as u64, times(b.points, 1).saturating_add(2)),
-            Body::Arm(a) => (
-                times(a.segments, 1).saturating_add(1),
-                times(a.segments, 1) + 1,
-            ),
+            Body::Arm(a) => {
+                let n = times(a.segments, 1).saturating_add(1);
+                (n, n)
+            }
             Body::Block(b) => {
                 let n = grid(b.columns, b.rows);
                 (n, n.saturating_mul(4))
@@ -1400,6 +1406,9 @@ impl Scene {
         let r = &self.run;
         if !(r.dt.is_finite() && r.dt > 0.0) {
             return Err(invalid("run.dt".into(), format!("{} s is not > 0", r.dt)));
+        }
+        if r.frames == 0 {
+            return Err(invalid("run.frames".into(), "a run of no frames"));
         }
         world.check_time_step(r.dt).map_err(at("run.dt"))?;
         if r.view.is_some_and(|[a, b]| {

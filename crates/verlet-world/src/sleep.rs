@@ -165,28 +165,7 @@ impl Islands {
             }
         }
 
-        // The runs of each island, counted first and then filled in.
-        let mut run_start = vec![0u32; islands + 1];
-        for i in 0..points {
-            if i == 0 || of[i] != of[i - 1] {
-                run_start[of[i] as usize + 1] += 1;
-            }
-        }
-        for k in 0..islands {
-            run_start[k + 1] += run_start[k];
-        }
-        let mut runs = vec![(0u32, 0u32); run_start[islands] as usize];
-        let mut next: Vec<u32> = run_start[..islands].to_vec();
-        for i in 0..points {
-            let k = of[i] as usize;
-            if i == 0 || of[i] != of[i - 1] {
-                runs[next[k] as usize] = (i as u32, i as u32 + 1);
-                next[k] += 1;
-            } else {
-                runs[next[k] as usize - 1].1 += 1;
-            }
-        }
-
+        let (run_start, runs) = runs_of(&of, islands);
         self.install(of, run_start, runs, size, still_for, asleep);
     }
 
@@ -239,59 +218,48 @@ impl Islands {
         self.pending = true;
     }
 
-    /// Writes the islands' tables and clocks, for a snapshot.
+    /// Writes the islands (each point's) and their clocks and sleep, for a snapshot.
     pub fn save_state(&self, out: &mut StateWriter) {
         out.bool(self.stale);
         out.bool(self.pending);
         out.u32s(&self.of);
-        out.u32s(&self.run_start);
-        let runs: Vec<u32> = self.runs.iter().flat_map(|&(a, b)| [a, b]).collect();
-        out.u32s(&runs);
-        out.u32s(&self.size);
         out.f32s(&self.still_for);
         out.bools(&self.asleep);
     }
 
-    /// Reads back what [`Islands::save_state`] wrote for a world of `points` points,
-    /// refusing tables that do not describe islands of those points. Nothing is changed
-    /// unless every table fits.
+    /// Reads back what [`Islands::save_state`] wrote for a world of `points` points: the
+    /// islands of the first points (those added since the islands were last built are on
+    /// none yet), numbered from 0 in the order of their first points, with a clock >= 0
+    /// each. The runs and sizes are counted from them. Nothing is changed unless all fits.
     pub fn load_state(
         &mut self,
         input: &mut StateReader<'_>,
         points: usize,
     ) -> Result<(), CoreError> {
-        let bad = |why: &str| CoreError::BadState {
-            what: "islands".into(),
-            why: why.into(),
-        };
         let (stale, pending) = (input.bool("islands")?, input.bool("islands")?);
-        let (mut of, mut run_start, mut runs, mut size) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut of = Vec::new();
         input.u32s_upto("island of each point", points, &mut of)?;
-        input.u32s_upto("island runs", points + 1, &mut run_start)?;
-        input.u32s_upto("island runs", 2 * points, &mut runs)?;
-        input.u32s_upto("island sizes", points, &mut size)?;
-        let islands = size.len();
+        // Numbered in the order of their first points: each new island is the next number.
+        let mut islands = 0usize;
+        let numbered = of.iter().all(|&k| {
+            let k = k as usize;
+            islands += usize::from(k == islands);
+            k < islands
+        });
         let mut still_for = vec![0.0; islands];
         let mut asleep = vec![false; islands];
         input.f32s_into("island clocks", &mut still_for)?;
         input.bools_into("island sleep", &mut asleep)?;
-        let runs: Vec<Run> = runs.chunks_exact(2).map(|r| (r[0], r[1])).collect();
-        // Built before, or never: every point on an island, the runs cover the islands.
-        let built = !of.is_empty() || islands == 0;
-        if !built
-            || (of.len() != points && !of.is_empty())
-            || of.iter().any(|&k| k as usize >= islands)
-            || (islands > 0 && run_start.len() != islands + 1)
-            || run_start.windows(2).any(|w| w[0] > w[1])
-            || run_start.last().is_some_and(|&e| e as usize != runs.len())
-            || runs.iter().any(|&(a, b)| a >= b || b as usize > points)
-            || size.iter().map(|&n| n as usize).sum::<usize>() != of.len()
-            || still_for.iter().any(|t| !(t.is_finite() && *t >= 0.0))
-        {
-            return Err(bad(
-                "the tables do not describe islands of the world's points",
-            ));
+        if !numbered || still_for.iter().any(|t| !(t.is_finite() && *t >= 0.0)) {
+            return Err(CoreError::BadState {
+                what: "islands".into(),
+                why: "not islands of the world's points".into(),
+            });
+        }
+        let (run_start, runs) = runs_of(&of, islands);
+        let mut size = vec![0u32; islands];
+        for &k in &of {
+            size[k as usize] += 1;
         }
         self.stale = stale;
         self.install(of, run_start, runs, size, still_for, asleep);
@@ -357,4 +325,33 @@ impl Islands {
             }
         }
     }
+}
+
+/// The runs of consecutive points of each of `islands` islands, given the island of each
+/// point: island `k` covers `runs[run_start[k]..run_start[k + 1]]`. Counted first, then
+/// filled in.
+fn runs_of(of: &[u32], islands: usize) -> (Vec<u32>, Vec<Run>) {
+    let points = of.len();
+    let mut run_start = vec![0u32; islands + 1];
+    for i in 0..points {
+        if i == 0 || of[i] != of[i - 1] {
+            run_start[of[i] as usize + 1] += 1;
+        }
+    }
+    for k in 0..islands {
+        run_start[k + 1] += run_start[k];
+    }
+    let mut runs = vec![(0u32, 0u32); run_start[islands] as usize];
+    let mut next: Vec<u32> = run_start[..islands].to_vec();
+    for i in 0..points {
+        let k = of[i] as usize;
+        if i == 0 || of[i] != of[i - 1] {
+            runs[next[k] as usize] = (i as u32, i as u32 + 1);
+            next[k] += 1;
+        } else {
+            runs[next[k] as usize - 1].1 += 1;
+        }
+    }
+
+    (run_start, runs)
 }

@@ -1,5 +1,6 @@
 //! Snapshots: a running world saved whole, restored, and stepped on bit for bit.
 
+use verlet_core::island::Sleeping;
 use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{Damping, Vec2};
 
@@ -18,10 +19,13 @@ const VERSION: u32 = 1;
 /// It holds everything stepping changes: every column of every point, the clock, the last
 /// substep length, the step count, the settings, the islands with their clocks and sleep,
 /// and each stage's state ([`verlet_core::Stage::save_state`]): multipliers, friction and
-/// contact records, IK targets and held poses, broken links, handle targets, gas amounts,
-/// collider poses. It does not hold the structure — which stages there are, which points
-/// each constraint joins — but checks it: it restores onto a world built the same way
-/// (the same code, or the same scene file), which may be the world it was taken of.
+/// contact records, held IK poses, broken links, and what programs animate as a world runs
+/// (IK and handle targets, rest lengths, area targets, gas amounts, collider poses and
+/// velocities). It does not hold the structure — which stages there are, which points
+/// each constraint joins — but checks it, and other parameters (materials, compliances,
+/// limits, solver settings) are the receiving world's own: it restores onto a world built
+/// the same way (the same code, or the same scene file), which may be the world it was
+/// taken of.
 ///
 /// The bytes end with a checksum: a snapshot corrupted or cut short is refused by
 /// [`Snapshot::from_bytes`], and one of another world by [`World::restore`], which then
@@ -163,7 +167,8 @@ impl World {
         let mut stage = StateWriter::new();
         for e in &self.stages {
             w.block(e.stage.name().as_bytes());
-            w.bool(e.quarantined);
+            // Whether it hears which points sleep. Not whether it is quarantined: that is
+            // the receiving world's own finding about the stage, never the bytes'.
             w.bool(e.couples);
             stage.clear();
             e.stage.save_state(&mut stage)?;
@@ -246,7 +251,6 @@ impl World {
                     e.stage.name()
                 )));
             }
-            e.quarantined = r.bool("quarantine")?;
             e.couples = r.bool("couples")?;
             let mut state = StateReader::new(r.block("stage state")?);
             e.stage.load_state(&mut state, n)?;
@@ -258,13 +262,19 @@ impl World {
         self.last_h = last_h;
         self.forced = forced;
         self.stats.steps = steps;
-        // The stages learn which points sleep, as after any change of them.
+        // The stages learn which points sleep, as after any change of them: with sleeping
+        // off, that none does, whatever slept before the restore.
         if self.config.sleep.is_some() {
             self.islands.refill();
-            let sleeping = self.islands.sleeping();
-            for e in self.stages.iter_mut().filter(|e| e.couples) {
-                e.stage.set_sleeping(&sleeping);
-            }
+        }
+        let none = Sleeping::none();
+        let sleeping = if self.config.sleep.is_some() {
+            self.islands.sleeping()
+        } else {
+            none
+        };
+        for e in self.stages.iter_mut().filter(|e| e.couples) {
+            e.stage.set_sleeping(&sleeping);
         }
         Ok(())
     }
