@@ -363,3 +363,60 @@ fn bodies_that_are_wrong_are_refused_and_change_nothing() {
     assert!(again.unwrap_err().to_string().contains("already in body 0"));
     assert_eq!(w.stage(l.bodies).unwrap().len(), 1);
 }
+
+/// A blob resting on the ground keeps its area and its footing: the area stage settles after
+/// the contacts (`Stage::settle`) and the plane has the last word. At the defaults within
+/// 1e-5 of its area and 0.1 mm of the ground; at every projection, 1-32 substeps and 1-4
+/// iterations within 5e-4 and on the ground. (Before, the contacts' last word took 1.2e-4 of
+/// the area at the defaults.)
+#[test]
+fn a_blob_on_the_ground_keeps_its_area_and_its_footing() {
+    let settled = |projection, substeps, iterations| {
+        let mut w = World::new(WorldConfig {
+            substeps,
+            iterations,
+            damping: Damping::from_rate(1.0).unwrap(),
+            ..Default::default()
+        })
+        .unwrap();
+        let l = Layers::add(&mut w, projection).unwrap();
+        let ground = Material::new(0.2).unwrap().with_friction(0.5, 0.4).unwrap();
+        l.add_ground(&mut w, 0.0, ground).unwrap();
+        let spec = BlobSpec::new(vec2(0.0, 0.3), 0.25, 32);
+        let b = scene::blob(&mut w, l.links, l.areas, &spec).unwrap();
+        let (mut area, mut sink) = (0.0f32, 0.0f32);
+        for frame in 0..360 {
+            w.step(DT).unwrap();
+            if frame < 300 {
+                continue;
+            }
+            let a = w.stage(l.areas).unwrap();
+            let (now, target) = (
+                a.area(w.points(), b.area).unwrap(),
+                a.target_area(b.area).unwrap(),
+            );
+            area = area.max((now / target - 1.0).abs());
+            for i in b.points.clone() {
+                sink = sink.max(-w.points().position(i).unwrap().y);
+            }
+        }
+        (area, sink)
+    };
+    let (area, sink) = settled(Projection::Xpbd, 8, 2);
+    println!(
+        "8 x 2: area {area:.1e} off, {:.4} mm into the ground",
+        sink * 1e3
+    );
+    assert!(area < 1e-5 && sink < 1e-4, "{area} {sink}");
+    for projection in [Projection::Pbd, Projection::Xpbd, Projection::Shake] {
+        for substeps in [1, 2, 4, 8, 16, 32] {
+            for iterations in 1..=4 {
+                let (area, sink) = settled(projection, substeps, iterations);
+                assert!(
+                    area < 5e-4 && sink < 1e-4,
+                    "{projection:?} {substeps} x {iterations}: area {area}, {sink} m in"
+                );
+            }
+        }
+    }
+}

@@ -81,7 +81,7 @@ fn run(threads: u32, frames: u32) -> u64 {
 
 /// The hash of the mixed scene after [`FRAMES`] frames. It holds on x86-64 with the
 /// platform's `libm` as CI has it; the thread-count equality below holds anywhere.
-const PINNED: u64 = 0x1db9_4d51_6503_7f60;
+const PINNED: u64 = 0x9dd9_0a80_0425_89df;
 const FRAMES: u32 = 60;
 
 #[test]

@@ -100,7 +100,8 @@ use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
 use verlet_core::math::{cross, try_normalize};
 use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{
-    CoreError, Phase, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
+    CoreError, Held, Phase, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2,
+    VelocitiesMut,
 };
 
 use crate::contact::{Contact, ContactLog, Contacts, Sliding, Touch};
@@ -1186,6 +1187,24 @@ fn crosses_odd(n: usize, vertex: impl Fn(usize) -> Vec2) -> bool {
 }
 
 impl Stage for Bodies {
+    /// The points of every contact between bodies this substep, with no normal: a body
+    /// pressed against another moves with it, and a settling stage leaves its polygon to
+    /// the iterations.
+    fn held_points(&self, hold: &mut dyn FnMut(Held)) {
+        for &j in &self.live {
+            let j = j as usize;
+            if self.touches[j].touched() {
+                let (i, a, b) = self.ends(j);
+                for p in [i, a, b] {
+                    hold(Held {
+                        point: p as u32,
+                        normal: Vec2::zeros(),
+                    });
+                }
+            }
+        }
+    }
+
     /// Which points slid, the contacts and touching pairs of the last step, the pairs of
     /// bodies that met (they share an island) and the sleeping points reached; the bodies
     /// are checked.

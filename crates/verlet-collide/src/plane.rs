@@ -13,7 +13,7 @@
 use verlet_core::island::{Couplings, SleepMask, Sleeping};
 use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{
-    CoreError, Phase, PointSlices, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
+    CoreError, Held, Phase, PointSlices, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
     math::{is_finite, try_normalize},
 };
 
@@ -189,6 +189,16 @@ impl Planes {
 }
 
 impl Stage for Planes {
+    /// Every point that touched a plane this substep, with the plane's normal.
+    fn held_points(&self, hold: &mut dyn FnMut(Held)) {
+        for t in self.touches.iter().filter(|t| t.touched()) {
+            hold(Held {
+                point: t.point,
+                normal: self.planes[t.target as usize].normal,
+            });
+        }
+    }
+
     /// The planes (moved at run time), which points slid and the contacts of the last
     /// step.
     fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {

@@ -81,7 +81,7 @@ use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
 use verlet_core::math::{Isometry2, Point2, is_finite, perp, try_normalize};
 use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{
-    CoreError, Phase, PointSlices, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
+    CoreError, Held, Phase, PointSlices, PointsMut, Stage, StepContext, Vec2, VelocitiesMut,
 };
 
 use crate::contact::{Contact, ContactLog, Contacts, Sliding, TOUCH_SLOP, Touch};
@@ -778,6 +778,17 @@ impl Sleepers {
 }
 
 impl Stage for Colliders {
+    /// Every point that touched a collider this substep, with the normal it touched along
+    /// (a point only within reach has no normal yet).
+    fn held_points(&self, hold: &mut dyn FnMut(Held)) {
+        for t in self.touches.iter().filter(|t| t.touched()) {
+            hold(Held {
+                point: t.point,
+                normal: t.normal(),
+            });
+        }
+    }
+
     /// Where each collider is and how it moves (both change at run time, and kinematic
     /// colliders move as they step), which points slid, the contacts of the last step and
     /// the sleeping points a collider reached.

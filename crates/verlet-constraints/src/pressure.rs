@@ -24,7 +24,9 @@
 
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
 use verlet_core::snapshot::{StateReader, StateWriter};
-use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
+use verlet_core::{
+    CoreError, Held, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2,
+};
 
 use crate::Projection;
 use crate::distance::{SHAKE_MIN_COS, check_compliance, check_constraint, check_stiffness};
@@ -135,6 +137,8 @@ pub struct AreaConstraints {
     rel: Vec<Vec2>,
     /// Scratch: the inverse mass of each point of the polygon being solved.
     weights: Vec<f32>,
+    /// Scratch for settling: the surface each point of the polygon is held against.
+    held: Vec<Option<Vec2>>,
     /// What the edits since the world last asked touched ([`Stage::take_edit`]).
     edits: EditLog,
 }
@@ -358,6 +362,103 @@ fn curve(chords: &[(Vec2, Vec2)], weights: &[f32], along_start: bool) -> f32 {
 }
 
 impl Stage for AreaConstraints {
+    /// Corrected at once along its gradient: the world gives it the last word after the
+    /// contacts.
+    fn settles_on_contacts(&self) -> bool {
+        true
+    }
+
+    /// One more correction of every polygon with a point on or near fixed geometry, along
+    /// the area's gradient with each held point's share into its surface taken out (it may
+    /// still slide along it): the linearised step to the target of the area as a function
+    /// of the moves left. The momentum it adds is along the surfaces' normals only, as a
+    /// frictionless surface's push would be.
+    fn settle(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext, held: &[Held]) {
+        for j in 0..self.polygons.awake_count() {
+            let k = self.polygons.awake(j);
+            let poly = self.polygons.members(k);
+            // The held points between the polygon's lowest and highest index, found by one
+            // search: none for most polygons, which cost no more than this.
+            let (lo, hi) = poly
+                .iter()
+                .fold((u32::MAX, 0), |(lo, hi), &i| (lo.min(i), hi.max(i)));
+            let first = held.partition_point(|h| h.point < lo);
+            let near = &held[first..first + held[first..].partition_point(|h| h.point <= hi)];
+            if near.is_empty() {
+                continue;
+            }
+            // Each member's surface: the first normal it is held along. Only a polygon on
+            // fixed geometry, and touching no other body, settles: one pressed against
+            // another body moves with it, and is left to the iterations.
+            self.held.clear();
+            self.held.resize(poly.len(), None);
+            let (mut fixed, mut body) = (false, false);
+            for h in near {
+                if let Some(q) = poly.iter().position(|&i| i == h.point) {
+                    body |= h.normal == Vec2::zeros();
+                    fixed |= h.normal != Vec2::zeros();
+                    self.held[q].get_or_insert(h.normal);
+                }
+            }
+            if body || !fixed {
+                continue;
+            }
+            let m = poly.len();
+            let o = poly[0] as usize;
+            self.rel.resize(m, Vec2::zeros());
+            self.weights.resize(m, 0.0);
+            self.chords.resize(m, (Vec2::zeros(), Vec2::zeros()));
+            for (q, &i) in poly.iter().enumerate() {
+                (self.rel[q], self.weights[q]) =
+                    (points.offset(o, i as usize), points.inv_mass(i as usize));
+            }
+            let rel = &self.rel[..m];
+            let mut twice = 0.0f32;
+            for q in 0..m {
+                let (cur, next) = (rel[q], rel[if q + 1 == m { 0 } else { q + 1 }]);
+                twice += cur.x * next.y - cur.y * next.x;
+            }
+            let area = 0.5 * twice;
+            let sign = if area < 0.0 { -1.0 } else { 1.0 };
+            let (alpha, scale) = match self.projection {
+                Projection::Pbd => (0.0, self.stiffness[k]),
+                Projection::Xpbd | Projection::Shake => (self.compliance[k] * ctx.inv_dt2, 1.0),
+            };
+            let rhs = sign * area - self.target[k] + alpha * self.lambda[k];
+            // The way the points move: along the gradient for a deficit, against it for an
+            // excess. A held point keeps no share into its surface.
+            let way = if rhs < 0.0 { 1.0 } else { -1.0 };
+            let mut square = 0.0f32;
+            for q in 0..m {
+                let (before, after) = (
+                    rel[if q == 0 { m - 1 } else { q - 1 }],
+                    rel[if q + 1 == m { 0 } else { q + 1 }],
+                );
+                let chord = after - before;
+                let mut g = Vec2::new(chord.y, -chord.x) * (0.5 * sign);
+                if let Some(n) = self.held[q]
+                    && way * g.dot(&n) < 0.0
+                {
+                    g -= n * g.dot(&n);
+                }
+                self.chords[q].0 = g;
+                square += self.weights[q] * g.norm_squared();
+            }
+            let d = square + alpha;
+            if !(d.is_finite() && d > f32::MIN_POSITIVE) {
+                continue;
+            }
+            let dl = -scale * rhs / d;
+            if !dl.is_finite() {
+                continue;
+            }
+            self.lambda[k] += dl;
+            for ((&i, &(g, _)), &w) in poly.iter().zip(&self.chords[..m]).zip(&self.weights[..m]) {
+                points.translate(i as usize, g * (w * dl));
+            }
+        }
+    }
+
     /// The target areas and the multipliers of the last substep; the polygons are checked.
     fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
         self.polygons.save_structure(out);

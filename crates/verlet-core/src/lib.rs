@@ -80,7 +80,7 @@ pub use points::{
     MAX_POINTS, Mass, Point, PointSlices, PointSlicesMut, PointStorage, Points, PointsMut,
     PointsParts, VelocitiesMut,
 };
-pub use stage::{Phase, Stage, StepContext, check_indices};
+pub use stage::{Held, Phase, Stage, StepContext, check_indices};
 
 /// nalgebra, re-exported so users get the exact version verlet (and parry2d) use.
 pub use nalgebra as na;

@@ -270,6 +270,39 @@ pub trait Stage: Any + Send {
         let _ = (points, factor, report);
     }
 
+    /// Hands `hold` every point the stage's contacts touched this substep: against fixed
+    /// geometry (planes, colliders) with the surface's outward normal there, against
+    /// another body with a zero normal. The stages that settle on contacts
+    /// ([`settle`](Stage::settle)) push no point into fixed geometry, and leave a body
+    /// touching another to the iterations. The default holds none.
+    fn held_points(&self, hold: &mut dyn FnMut(Held)) {
+        let _ = hold;
+    }
+
+    /// Whether the stage has a [`settle`](Stage::settle) for the world to call.
+    fn settles_on_contacts(&self) -> bool {
+        false
+    }
+
+    /// One more correction after each substep's iterations, in which no point held against
+    /// fixed geometry (`held`, sorted by point; a point on two surfaces is there twice)
+    /// moves into its surface. The stages that held points then solve once more, so that
+    /// the contacts keep the last word.
+    ///
+    /// The contacts are solved after the constraints, so what they push back is taken from
+    /// the constraints: a 32-point blob resting on the ground lost 1.2e-4 of its area so at
+    /// 8 x 2. Settled, it is 4.1e-6 off, still on the ground (`tests/bodies.rs`). Held points
+    /// may slide along their surface: holding them still would let a frictionless floor
+    /// push a body sideways. A polygon touching another body is left to the iterations, as
+    /// a body pressed against another moves with it. Right for a constraint over a whole
+    /// body corrected at once along its gradient, such as an area; a sweep of links one at
+    /// a time would turn the held points' share into a drift of the free ones in its
+    /// sweep's order. Called only when [`settles_on_contacts`](Stage::settles_on_contacts)
+    /// says so and some point is held; the default does nothing.
+    fn settle(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext, held: &[Held]) {
+        let _ = (points, ctx, held);
+    }
+
     /// Writes what the stage carries from one step to the next, for a world's snapshot
     /// ([`crate::snapshot`]): whatever a step reads that an earlier step wrote (friction
     /// state, held poses, breaks), what its queries report (multipliers, contacts), and the
@@ -302,6 +335,16 @@ pub trait Stage: Any + Send {
             stage: self.name().to_string(),
         })
     }
+}
+
+/// A point a contact touched during a substep, and the surface's unit outward normal there,
+/// or zero where the surface is another body ([`Stage::held_points`], [`Stage::settle`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Held {
+    /// The point's index.
+    pub point: u32,
+    /// The surface's unit normal, out of it; zero for another body.
+    pub normal: Vec2,
 }
 
 /// Whether `ratio`, a measure over its rest measure, is beyond `factor` either way (above

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use verlet_core::integrate::NextSubstep;
 use verlet_core::island::Edit;
 use verlet_core::{
-    Damping, Mass, Phase, Point, PointSlicesMut, PointStorage, Points, PointsMut, Stage,
+    Damping, Held, Mass, Phase, Point, PointSlicesMut, PointStorage, Points, PointsMut, Stage,
     StepContext, Vec2, VelocitiesMut, integrate, math::is_finite,
 };
 
@@ -274,6 +274,9 @@ pub struct World {
     forced: bool,
     /// Where the commits record the points they hold in place ([`integrate::Held`]).
     held: integrate::Held,
+    /// Scratch: the points on fixed geometry this substep, and the stages that hold them.
+    held_scratch: Vec<Held>,
+    holders: Vec<Active>,
     /// The points the last step held in place, sorted: what [`World::health`] lists.
     repaired: Vec<u32>,
     time: f64,
@@ -318,6 +321,8 @@ impl World {
             islands: Islands::default(),
             forced: false,
             held: integrate::Held::default(),
+            held_scratch: Vec::new(),
+            holders: Vec::new(),
             repaired: Vec::new(),
             time: 0.0,
             profiling: false,
@@ -1039,7 +1044,10 @@ impl World {
             self.begin_substep(&ctx, &mut tally);
             match plan.lone {
                 Some(stage) => self.solve_lone(stage, &ctx, &mut tally),
-                None => self.solve_iterations(&ctx, plan.tolerance, &mut tally),
+                None => {
+                    self.solve_iterations(&ctx, plan.tolerance, &mut tally);
+                    self.settle_on_contacts(&ctx, &mut tally);
+                }
             }
             self.last_h = h;
             let last = substep + 1 == plan.substeps;
@@ -1195,6 +1203,62 @@ impl World {
                 }
             }
         }
+    }
+
+    /// After the iterations: every stage that settles on contacts ([`Stage::settle`]) once
+    /// more, told which points are on or near fixed geometry ([`Stage::held_points`]).
+    fn settle_on_contacts(&mut self, ctx: &StepContext, tally: &mut Tally) {
+        let stages = &self.stages;
+        let settles = |a: &Active| stages[a.index].stage.settles_on_contacts();
+        if !self.active.iter().any(settles) {
+            return;
+        }
+        let mut held = std::mem::take(&mut self.held_scratch);
+        let mut holders = std::mem::take(&mut self.holders);
+        held.clear();
+        holders.clear();
+        for a in &self.active {
+            let stage = &self.stages[a.index].stage;
+            if stage.phase() == verlet_core::Phase::Contact {
+                // Only a stage holding points against fixed geometry solves again: a body
+                // touching another is not settled.
+                let mut fixed = false;
+                stage.held_points(&mut |h| {
+                    fixed |= h.normal != Vec2::zeros();
+                    held.push(h);
+                });
+                if fixed {
+                    holders.push(*a);
+                }
+            }
+        }
+        if !held.is_empty() {
+            // By point, then normal: the same order whatever order the stages found them.
+            held.sort_unstable_by(|a, b| {
+                let key = |h: &Held| (h.point, h.normal.x.to_bits(), h.normal.y.to_bits());
+                key(a).cmp(&key(b))
+            });
+            let mut view = PointsMut::from_slices(self.points.slices_mut());
+            let ctx = ctx.at(ctx.substep, ctx.iterations);
+            for &Active { pos, index } in &self.active {
+                let stage = &mut self.stages[index].stage;
+                if stage.settles_on_contacts() {
+                    tally.clock.stage(&mut self.stats.stages[pos], || {
+                        stage.settle(&mut view, &ctx, &held)
+                    });
+                }
+            }
+            // Then the stages that held points solve once more: a point the settling moved
+            // into a surface it did not touch comes out, and the contacts keep the last word.
+            let ctx = ctx.at(ctx.substep, ctx.iterations + 1);
+            for &Active { pos, index } in &holders {
+                let stage = &mut self.stages[index].stage;
+                tally
+                    .clock
+                    .stage(&mut self.stats.stages[pos], || stage.solve(&mut view, &ctx));
+            }
+        }
+        (self.held_scratch, self.holders) = (held, holders);
     }
 
     /// The fast path of a world no active stage of which has velocity work: this
