@@ -242,7 +242,11 @@ static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
 /// 3. runs `iterations` solver iterations, each calling every active stage's
 ///    [`Stage::solve`] in [`Phase`] order (drive, constraints,
 ///    contacts), registration order within a phase (a world with one active stage and no
-///    tolerance hands that stage all of them in one [`Stage::solve_iterations`]);
+///    tolerance hands that stage all of them in one [`Stage::solve_iterations`]); then,
+///    where a contact stage touched fixed geometry ([`Stage::held_points`]), lets every
+///    stage that settles on contacts (an area) correct once more without pushing those
+///    points into it ([`Stage::settle`]), and the contact stages that held them solve
+///    once more;
 /// 4. commits positions and velocities ([`integrate::commit`]; on the last substep of
 ///    every [`FLUSH_EVERY`]th step [`integrate::commit_flush`], which also sets values too
 ///    small to matter to zero);
