@@ -368,7 +368,7 @@ impl Stage for AreaConstraints {
         true
     }
 
-    /// One more correction of every polygon with a point on or near fixed geometry, along
+    /// One more correction of every polygon with a point on fixed geometry, along
     /// the area's gradient with each held point's share into its surface taken out (it may
     /// still slide along it): the linearised step to the target of the area as a function
     /// of the moves left. The momentum it adds is along the surfaces' normals only, as a

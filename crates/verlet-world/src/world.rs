@@ -1210,7 +1210,7 @@ impl World {
     }
 
     /// After the iterations: every stage that settles on contacts ([`Stage::settle`]) once
-    /// more, told which points are on or near fixed geometry ([`Stage::held_points`]).
+    /// more, told which points the contacts touched ([`Stage::held_points`]).
     fn settle_on_contacts(&mut self, ctx: &StepContext, tally: &mut Tally) {
         let stages = &self.stages;
         let settles = |a: &Active| stages[a.index].stage.settles_on_contacts();
