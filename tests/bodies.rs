@@ -408,6 +408,7 @@ fn a_blob_on_the_ground_keeps_its_area_and_its_footing() {
         sink * 1e3
     );
     assert!(area < 1e-5 && sink < 1e-4, "{area} {sink}");
+    let mut worst = (0.0f32, 0.0f32, String::new());
     for projection in [Projection::Pbd, Projection::Xpbd, Projection::Shake] {
         for substeps in [1, 2, 4, 8, 16, 32] {
             for iterations in 1..=4 {
@@ -416,7 +417,18 @@ fn a_blob_on_the_ground_keeps_its_area_and_its_footing() {
                     area < 5e-4 && sink < 1e-4,
                     "{projection:?} {substeps} x {iterations}: area {area}, {sink} m in"
                 );
+                if area > worst.0 {
+                    worst.0 = area;
+                    worst.2 = format!("{projection:?} {substeps} x {iterations}");
+                }
+                worst.1 = worst.1.max(sink);
             }
         }
     }
+    println!(
+        "sweep: area at worst {:.1e} off ({}), at worst {:.4} mm into the ground",
+        worst.0,
+        worst.2,
+        worst.1 * 1e3
+    );
 }

@@ -223,6 +223,10 @@ fn a_blob_settles_on_the_ground_keeping_its_area() {
         .clone()
         .map(|i| w.points().velocity(i).unwrap().norm())
         .fold(0.0, f32::max);
+    println!(
+        "after 6 s: area {:.1e} off, fastest point {speed:.1e} m/s",
+        (ratio - 1.0).abs()
+    );
     assert!(speed < 1e-3, "still moving at {speed} m/s after 6 s");
 }
 

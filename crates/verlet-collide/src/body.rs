@@ -1190,17 +1190,15 @@ impl Stage for Bodies {
     /// The points of every contact between bodies this substep, with no normal: a body
     /// pressed against another moves with it, and a settling stage leaves its polygon to
     /// the iterations.
-    fn held_points(&self, hold: &mut dyn FnMut(Held)) {
+    fn held_points(&self, held: &mut Vec<Held>) {
         for &j in &self.live {
             let j = j as usize;
             if self.touches[j].touched() {
                 let (i, a, b) = self.ends(j);
-                for p in [i, a, b] {
-                    hold(Held {
-                        point: p as u32,
-                        normal: Vec2::zeros(),
-                    });
-                }
+                held.extend([i, a, b].map(|p| Held {
+                    point: p as u32,
+                    normal: Vec2::zeros(),
+                }));
             }
         }
     }

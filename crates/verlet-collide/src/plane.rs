@@ -190,13 +190,12 @@ impl Planes {
 
 impl Stage for Planes {
     /// Every point that touched a plane this substep, with the plane's normal.
-    fn held_points(&self, hold: &mut dyn FnMut(Held)) {
-        for t in self.touches.iter().filter(|t| t.touched()) {
-            hold(Held {
-                point: t.point,
-                normal: self.planes[t.target as usize].normal,
-            });
-        }
+    fn held_points(&self, held: &mut Vec<Held>) {
+        let touched = self.touches.iter().filter(|t| t.touched());
+        held.extend(touched.map(|t| Held {
+            point: t.point,
+            normal: self.planes[t.target as usize].normal,
+        }));
     }
 
     /// The planes (moved at run time), which points slid and the contacts of the last

@@ -780,13 +780,12 @@ impl Sleepers {
 impl Stage for Colliders {
     /// Every point that touched a collider this substep, with the normal it touched along
     /// (a point only within reach has no normal yet).
-    fn held_points(&self, hold: &mut dyn FnMut(Held)) {
-        for t in self.touches.iter().filter(|t| t.touched()) {
-            hold(Held {
-                point: t.point,
-                normal: t.normal(),
-            });
-        }
+    fn held_points(&self, held: &mut Vec<Held>) {
+        let touched = self.touches.iter().filter(|t| t.touched());
+        held.extend(touched.map(|t| Held {
+            point: t.point,
+            normal: t.normal(),
+        }));
     }
 
     /// Where each collider is and how it moves (both change at run time, and kinematic

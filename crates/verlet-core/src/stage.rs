@@ -270,13 +270,13 @@ pub trait Stage: Any + Send {
         let _ = (points, factor, report);
     }
 
-    /// Hands `hold` every point the stage's contacts touched this substep: against fixed
+    /// Appends to `held` every point the stage's contacts touched this substep: against fixed
     /// geometry (planes, colliders) with the surface's outward normal there, against
     /// another body with a zero normal. The stages that settle on contacts
     /// ([`settle`](Stage::settle)) push no point into fixed geometry, and leave a body
     /// touching another to the iterations. The default holds none.
-    fn held_points(&self, hold: &mut dyn FnMut(Held)) {
-        let _ = hold;
+    fn held_points(&self, held: &mut Vec<Held>) {
+        let _ = held;
     }
 
     /// Whether the stage has a [`settle`](Stage::settle) for the world to call.

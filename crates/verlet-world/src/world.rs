@@ -1226,11 +1226,9 @@ impl World {
             if stage.phase() == verlet_core::Phase::Contact {
                 // Only a stage holding points against fixed geometry solves again: a body
                 // touching another is not settled.
-                let mut fixed = false;
-                stage.held_points(&mut |h| {
-                    fixed |= h.normal != Vec2::zeros();
-                    held.push(h);
-                });
+                let before = held.len();
+                stage.held_points(&mut held);
+                let fixed = held[before..].iter().any(|h| h.normal != Vec2::zeros());
                 if fixed {
                     holders.push(*a);
                 }
