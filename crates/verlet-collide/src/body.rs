@@ -167,6 +167,37 @@ struct Candidate {
     body: u32,
 }
 
+/// A candidate near enough to touch during this substep, with what its solve reads that
+/// the substep does not change, in one place: its three points, their weights and radii.
+#[derive(Debug, Clone, Copy)]
+struct Live {
+    /// The candidate's index.
+    j: u32,
+    /// The point, and the ends of the edge.
+    i: u32,
+    a: u32,
+    b: u32,
+    /// The edge's outline, and whether the edge is the point's way out of a closed body
+    /// it was found inside, far from every side, at the start of the step.
+    outline: Outline,
+    exit: bool,
+    /// The side of an open edge the point began the substep on (+1 or -1); +1 for the
+    /// other outlines.
+    side: f32,
+    /// The inverse masses the solver gives the three (none while asleep), and their radii.
+    w: [f32; 3],
+    r: [f32; 3],
+    /// The edge parameter of the contact's last resolve.
+    t: f32,
+}
+
+impl Live {
+    #[inline]
+    fn ends(&self) -> (usize, usize, usize) {
+        (self.i as usize, self.a as usize, self.b as usize)
+    }
+}
+
 /// What the geometry of a point and an edge is now. Square roots are taken only where
 /// they are needed: a contact over a side's middle needs the side's length, one at a
 /// corner the point's distance.
@@ -226,32 +257,23 @@ impl Probe {
 trait Geometry {
     /// `position(to) - position(from)`.
     fn rel(&self, from: usize, to: usize) -> Vec2;
-    fn radius(&self, i: usize) -> f32;
 }
 
 impl Geometry for PointsMut<'_> {
-    #[inline]
+    #[inline(always)]
     fn rel(&self, from: usize, to: usize) -> Vec2 {
         self.offset(from, to)
-    }
-    #[inline]
-    fn radius(&self, i: usize) -> f32 {
-        PointsMut::radius(self, i)
     }
 }
 
 impl Geometry for PointSlices<'_> {
-    #[inline]
+    #[inline(always)]
     fn rel(&self, from: usize, to: usize) -> Vec2 {
         Vec2::new(self.x[to] - self.x[from], self.y[to] - self.y[from])
     }
-    #[inline]
-    fn radius(&self, i: usize) -> f32 {
-        self.radius[i]
-    }
 }
 
-#[inline]
+#[inline(always)]
 fn probe(g: &impl Geometry, i: usize, a: usize, b: usize) -> Probe {
     let ab = g.rel(a, b);
     let ap = g.rel(a, i);
@@ -335,19 +357,16 @@ pub struct Bodies {
     /// Scratch: each thread's candidates, while the edges' queries are shared out.
     #[cfg(feature = "parallel")]
     shards: Vec<Vec<Candidate>>,
-    /// Per candidate: the contact's state, the material it mixes, the side of an open
-    /// edge the point was on at the start of the substep (+1 or -1), the edge parameter
-    /// of its last contact, and whether it touched during the step.
-    touches: Vec<Touch>,
+    /// Per candidate: the material it mixes, whether it touched during the step, and
+    /// whether it is the way out of a closed body its point was found inside, far from
+    /// every side, at the start of the step.
     materials: Vec<Material>,
-    side: Vec<f32>,
-    at: Vec<f32>,
     touched: Vec<bool>,
-    /// The candidates near enough to touch during this substep, in order; and whether
-    /// each candidate is the way out of a closed body its point was found inside, far
-    /// from every side, at the start of the step.
-    live: Vec<u32>,
     exit: Vec<bool>,
+    /// The candidates near enough to touch during this substep, in order, and each one's
+    /// contact state.
+    live: Vec<Live>,
+    touches: Vec<Touch>,
     sliding: Sliding,
     log: ContactLog,
     pairs: Vec<Touching>,
@@ -360,6 +379,8 @@ pub struct Bodies {
     /// Scratch for finding them again.
     near: Vec<(u32, u32)>,
     edits: EditLog,
+    /// Scratch: the points [`Stage::held_points`] has marked, all false between calls.
+    held_mark: Vec<bool>,
 }
 
 impl Default for Bodies {
@@ -385,13 +406,11 @@ impl Default for Bodies {
             inside: Vec::new(),
             #[cfg(feature = "parallel")]
             shards: Vec::new(),
-            touches: Vec::new(),
             materials: Vec::new(),
-            side: Vec::new(),
-            at: Vec::new(),
             touched: Vec::new(),
-            live: Vec::new(),
             exit: Vec::new(),
+            live: Vec::new(),
+            touches: Vec::new(),
             sliding: Sliding::default(),
             log: ContactLog::default(),
             pairs: Vec::new(),
@@ -400,6 +419,7 @@ impl Default for Bodies {
             joined: Vec::new(),
             near: Vec::new(),
             edits: EditLog::default(),
+            held_mark: Vec::new(),
         }
     }
 }
@@ -916,62 +936,77 @@ impl Bodies {
         });
     }
 
-    /// Starts every candidate's contact afresh for a substep.
+    /// Starts every candidate's contact afresh for a substep, and lists those that may
+    /// touch during it.
     fn reset_touches(&mut self, p: &PointsMut<'_>, first: bool) {
-        self.touches.clear();
-        self.side.clear();
         if first {
             self.materials.clear();
-            self.touched.clear();
-            self.touched.resize(self.candidates.len(), false);
-            self.at.clear();
-            self.at.resize(self.candidates.len(), 0.0);
-        }
-        for (j, c) in self.candidates.iter().enumerate() {
-            let (i, a, b) = self.ends(j);
-            self.touches
-                .push(Touch::new(c.point, c.edge, 0.0, self.sliding.get(i)));
-            // The side of the edge the point starts the substep on, for open edges.
-            let ab = p.start_offset(a, b);
-            let ap = p.start_offset(a, i);
-            self.side.push(if ap.x * ab.y - ap.y * ab.x < 0.0 {
-                -1.0
-            } else {
-                1.0
-            });
-            if first {
-                let own = self.body_of[i] as usize;
+            for c in &self.candidates {
+                let own = self.body_of[c.point as usize] as usize;
                 self.materials
                     .push(self.material[own].combine(&self.material[c.body as usize]));
             }
+            self.touched.clear();
+            self.touched.resize(self.candidates.len(), false);
         }
-        // The live candidates: those that may touch, and every way out of a body.
         self.live.clear();
+        self.touches.clear();
         for j in 0..self.candidates.len() {
-            if self.exit[j] || self.may_touch(p, j) {
-                self.live.push(j as u32);
+            let c = self.candidates[j];
+            let (i, a, b) = self.ends(j);
+            let outline = self.outline[c.body as usize];
+            // The side of an open edge the point starts the substep on.
+            let side = if outline == Outline::Open {
+                let (ab, ap) = (p.start_offset(a, b), p.start_offset(a, i));
+                if ap.x * ab.y - ap.y * ab.x < 0.0 {
+                    -1.0
+                } else {
+                    1.0
+                }
+            } else {
+                1.0
+            };
+            let mut live = Live {
+                j: j as u32,
+                i: c.point,
+                a: a as u32,
+                b: b as u32,
+                outline,
+                exit: self.exit[j],
+                side,
+                w: [0.0; 3],
+                r: [p.radius(i), p.radius(a), p.radius(b)],
+                t: 0.0,
+            };
+            // The live candidates: those that may touch, and every way out of a body.
+            if !(live.exit || self.may_touch(p, &live)) {
+                continue;
             }
+            live.w = [i, a, b].map(|k| self.weight(p, k));
+            self.live.push(live);
+            self.touches
+                .push(Touch::new(c.point, c.edge, 0.0, self.sliding.get(i)));
         }
     }
 
-    /// Whether candidate `j` may touch during this substep: the points are where the
+    /// Whether candidate `l` may touch during this substep: the points are where the
     /// substep's motion takes them, so it may if they are within the contact radius and
     /// the margin of each other, or the point is behind the edge.
-    fn may_touch(&self, p: &PointsMut<'_>, j: usize) -> bool {
-        let (c, (i, a, b)) = (self.candidates[j], self.ends(j));
+    fn may_touch(&self, p: &PointsMut<'_>, l: &Live) -> bool {
+        let (i, a, b) = l.ends();
         let pr = probe(p, i, a, b);
         let di = p.displacement(i);
         let closing2 = (di - p.displacement(a))
             .norm_squared()
             .max((di - p.displacement(b)).norm_squared());
-        let reach = self.contact_radius(p, i, a, b, pr.t) + closing2.sqrt() + self.margin;
+        let reach = self.contact_radius(l, pr.t) + closing2.sqrt() + self.margin;
         if pr.dist2 < reach * reach {
             return true;
         }
         let lined = pr.l2 > f32::MIN_POSITIVE;
-        match self.outline[c.body as usize] {
+        match l.outline {
             Outline::Closed => lined && pr.within_line(1.0, reach),
-            Outline::Open => lined && pr.interior() && pr.within_line(self.side[j], reach),
+            Outline::Open => lined && pr.interior() && pr.within_line(l.side, reach),
             Outline::Points => false,
         }
     }
@@ -986,23 +1021,26 @@ impl Bodies {
         }
     }
 
-    /// Resolves candidate `j` as a contact of `normal` and `depth` at edge parameter `t`,
-    /// shared among its three points by inverse mass.
+    /// Resolves live candidate `k` as a contact of `normal` and `depth` at edge parameter
+    /// `t`, shared among its three points by inverse mass.
     #[inline]
     fn resolve(
         &mut self,
         p: &mut PointsMut<'_>,
-        j: usize,
+        k: usize,
         normal: Vec2,
         depth: f32,
         t: f32,
         inv_dt: f32,
     ) {
-        let (i, a, b) = self.ends(j);
-        let (wi, wa, wb) = (self.weight(p, i), self.weight(p, a), self.weight(p, b));
+        let l = &mut self.live[k];
+        l.t = t;
+        let (i, a, b) = l.ends();
+        let [wi, wa, wb] = l.w;
+        let material = &self.materials[l.j as usize];
         let (sa, sb) = (1.0 - t, t);
         let w = wi + wa * sa * sa + wb * sb * sb;
-        let touch = &mut self.touches[j];
+        let touch = &mut self.touches[k];
         if w <= 0.0 {
             touch.clear();
             return;
@@ -1010,9 +1048,8 @@ impl Bodies {
         let rel = p.displacement(i) - (p.displacement(a) * sa + p.displacement(b) * sb);
         touch.weight = w;
         touch.record(normal, depth, normal.dot(&rel), inv_dt);
-        self.at[j] = t;
         if depth > 0.0 {
-            let fix = touch.correction(normal, depth, rel, &self.materials[j]) / w;
+            let fix = touch.correction(normal, depth, rel, material) / w;
             p.translate(i, fix * wi);
             if a == b {
                 p.translate(a, fix * -wa);
@@ -1023,12 +1060,13 @@ impl Bodies {
         }
     }
 
+    /// The contact distance of live candidate `l` at edge parameter `t` (m).
     #[inline]
-    fn contact_radius(&self, g: &impl Geometry, i: usize, a: usize, b: usize, t: f32) -> f32 {
-        (g.radius(i) + g.radius(a) * (1.0 - t) + g.radius(b) * t).max(self.skin)
+    fn contact_radius(&self, l: &Live, t: f32) -> f32 {
+        (l.r[0] + l.r[1] * (1.0 - t) + l.r[2] * t).max(self.skin)
     }
 
-    /// The contact of candidate `j` now: its normal, depth (> 0 when penetrating) and
+    /// The contact of live candidate `l` now: its normal, depth (> 0 when penetrating) and
     /// edge parameter, or `None` when the point is clear of the edge.
     ///
     /// A side of a closed body is one-sided: a point over its middle is pushed out along
@@ -1038,30 +1076,26 @@ impl Bodies {
     /// this side is its way out. An open edge keeps the point on the side it began the
     /// substep on; a loose point is a disc.
     #[inline]
-    fn meet(&self, g: &impl Geometry, j: usize) -> Option<(Vec2, f32, f32)> {
-        let (c, (i, a, b)) = (self.candidates[j], self.ends(j));
+    fn meet(&self, g: &impl Geometry, l: &Live) -> Option<(Vec2, f32, f32)> {
+        let (i, a, b) = l.ends();
         let pr = probe(g, i, a, b);
-        let radius = self.contact_radius(g, i, a, b, pr.t);
+        let radius = self.contact_radius(l, pr.t);
         let interior = pr.interior();
-        let outline = self.outline[c.body as usize];
+        let outline = l.outline;
         if outline != Outline::Points
             && let Some(n) = pr.outward()
         {
-            let side = if outline == Outline::Closed {
-                1.0
-            } else {
-                self.side[j]
-            };
+            let side = l.side;
             let s = side * pr.delta.dot(&n);
             if interior {
                 // Far behind a closed side that is not the way out is outside the body,
                 // past a thin part of it: that side must not pull the point through.
-                let near = s < radius && (outline == Outline::Open || self.exit[j] || s > -radius);
+                let near = s < radius && (outline == Outline::Open || l.exit || s > -radius);
                 return near.then_some((n * side, radius - s, pr.t));
             }
             if outline == Outline::Closed && s < 0.0 {
                 // Behind the side's line, past its end: inside near the corner.
-                return self.exit[j].then(|| {
+                return l.exit.then(|| {
                     let out = try_normalize(-pr.delta).unwrap_or(n);
                     (out, radius + pr.dist(), pr.t)
                 });
@@ -1072,7 +1106,7 @@ impl Bodies {
         }
         let dist = pr.dist();
         let normal = try_normalize(pr.delta)
-            .or_else(|| pr.outward().map(|n| n * self.side[j]))
+            .or_else(|| pr.outward().map(|n| n * l.side))
             .unwrap_or(Vec2::new(0.0, 1.0));
         Some((normal, radius - dist, pr.t))
     }
@@ -1081,7 +1115,7 @@ impl Bodies {
     fn deepest(&self, g: &impl Geometry) -> f32 {
         self.live
             .iter()
-            .filter_map(|&j| self.meet(g, j as usize))
+            .filter_map(|l| self.meet(g, l))
             .fold(0.0f32, |worst, (_, depth, _)| worst.max(depth))
     }
 
@@ -1190,17 +1224,29 @@ impl Stage for Bodies {
     /// The points of every contact between bodies this substep, with no normal: a body
     /// pressed against another moves with it, and a settling stage leaves its polygon to
     /// the iterations.
-    fn held_points(&self, held: &mut Vec<Held>) {
-        for &j in &self.live {
-            let j = j as usize;
-            if self.touches[j].touched() {
-                let (i, a, b) = self.ends(j);
-                held.extend([i, a, b].map(|p| Held {
-                    point: p as u32,
-                    normal: Vec2::zeros(),
-                }));
+    fn held_points(&mut self, held: &mut Vec<Held>) {
+        // Each point once, in order: marked, then read back over the marked range.
+        let mut mark = std::mem::take(&mut self.held_mark);
+        mark.resize(self.body_of.len(), false);
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for (l, touch) in self.live.iter().zip(&self.touches) {
+            if touch.touched() {
+                let (i, a, b) = l.ends();
+                for p in [i, a, b] {
+                    mark[p] = true;
+                    (lo, hi) = (lo.min(p), hi.max(p));
+                }
             }
         }
+        for (p, m) in mark.iter_mut().enumerate().take(hi + 1).skip(lo) {
+            if std::mem::take(m) {
+                held.push(Held {
+                    point: p as u32,
+                    normal: Vec2::zeros(),
+                });
+            }
+        }
+        self.held_mark = mark;
     }
 
     /// Which points slid, the contacts and touching pairs of the last step, the pairs of
@@ -1365,38 +1411,30 @@ impl Stage for Bodies {
 
     fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
         for k in 0..self.live.len() {
-            let j = self.live[k] as usize;
-            match self.meet(&*points, j) {
+            let l = self.live[k];
+            match self.meet(&*points, &l) {
                 Some((normal, mut depth, t)) => {
-                    if self.exit[j] {
+                    if l.exit {
                         // Out of a body at no more than the push speed.
                         depth = depth.min(self.push_speed * ctx.dt / ctx.iterations as f32);
                     }
-                    self.resolve(points, j, normal, depth, t, ctx.inv_dt)
+                    self.resolve(points, k, normal, depth, t, ctx.inv_dt)
                 }
-                None => self.touches[j].clear(),
+                None => self.touches[k].clear(),
             }
         }
     }
 
     fn end_substep(&mut self, v: &mut VelocitiesMut<'_>, ctx: &StepContext) {
-        for &j in &self.live {
-            let j = j as usize;
-            let touch = &self.touches[j];
+        for (l, touch) in self.live.iter().zip(&self.touches) {
             if !touch.touched() {
                 continue;
             }
+            let j = l.j as usize;
             self.touched[j] = true;
-            let (i, a, b) = self.ends(j);
-            let w = |k: usize| {
-                if self.asleep.point(k) {
-                    0.0
-                } else {
-                    v.inv_mass(k)
-                }
-            };
-            let (wi, wa, wb) = (w(i), w(a), w(b));
-            let t = self.at[j];
+            let (i, a, b) = l.ends();
+            let [wi, wa, wb] = l.w;
+            let t = l.t;
             let (sa, sb) = (1.0 - t, t);
             let sum = wi + wa * sa * sa + wb * sb * sb;
             if sum <= 0.0 {

@@ -190,7 +190,7 @@ impl Planes {
 
 impl Stage for Planes {
     /// Every point that touched a plane this substep, with the plane's normal.
-    fn held_points(&self, held: &mut Vec<Held>) {
+    fn held_points(&mut self, held: &mut Vec<Held>) {
         let touched = self.touches.iter().filter(|t| t.touched());
         held.extend(touched.map(|t| Held {
             point: t.point,

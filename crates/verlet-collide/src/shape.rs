@@ -780,7 +780,7 @@ impl Sleepers {
 impl Stage for Colliders {
     /// Every point that touched a collider this substep, with the normal it touched along
     /// (a point only within reach has no normal yet).
-    fn held_points(&self, held: &mut Vec<Held>) {
+    fn held_points(&mut self, held: &mut Vec<Held>) {
         let touched = self.touches.iter().filter(|t| t.touched());
         held.extend(touched.map(|t| Held {
             point: t.point,

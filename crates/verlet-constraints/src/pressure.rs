@@ -387,22 +387,27 @@ impl Stage for AreaConstraints {
             if near.is_empty() {
                 continue;
             }
-            // Each member's surface: the first normal it is held along. Only a polygon on
-            // fixed geometry, and touching no other body, settles: one pressed against
-            // another body moves with it, and is left to the iterations.
-            self.held.clear();
-            self.held.resize(poly.len(), None);
-            let (mut fixed, mut body) = (false, false);
-            for h in near {
-                if let Some(q) = poly.iter().position(|&i| i == h.point) {
-                    body |= h.normal == Vec2::zeros();
-                    fixed |= h.normal != Vec2::zeros();
-                    self.held[q].get_or_insert(h.normal);
-                }
-            }
-            if body || !fixed {
+            // Only a polygon on fixed geometry, and touching no other body, settles: one
+            // pressed against another body moves with it, and is left to the iterations.
+            // A polygon over a run of indices, as most are, holds every point in its range.
+            let run = (hi - lo) as usize + 1 == poly.len();
+            let member = |h: &&Held| run || poly.contains(&h.point);
+            if near
+                .iter()
+                .filter(member)
+                .any(|h| h.normal == Vec2::zeros())
+            {
                 continue;
             }
+            if !near.iter().any(|h| member(&h)) {
+                continue;
+            }
+            // Each member's surface: the first normal it is held along.
+            self.held.clear();
+            self.held.extend(poly.iter().map(|&i| {
+                let at = near.partition_point(|h| h.point < i);
+                near.get(at).filter(|h| h.point == i).map(|h| h.normal)
+            }));
             let m = poly.len();
             let o = poly[0] as usize;
             self.rel.resize(m, Vec2::zeros());

@@ -879,7 +879,7 @@ impl<'a> PointsMut<'a> {
     }
 
     /// How far point `i` has moved since the start of the substep (m).
-    #[inline]
+    #[inline(always)]
     pub fn displacement(&self, i: usize) -> Vec2 {
         Vec2::new(self.disp_x[i], self.disp_y[i])
     }
@@ -895,7 +895,7 @@ impl<'a> PointsMut<'a> {
 
     /// `position(to) - position(from)`, computed as the difference of starts plus the
     /// difference of displacements, which keeps full precision far from the origin.
-    #[inline]
+    #[inline(always)]
     pub fn offset(&self, from: usize, to: usize) -> Vec2 {
         Vec2::new(
             (self.start_x[to] - self.start_x[from]) + (self.disp_x[to] - self.disp_x[from]),
@@ -905,7 +905,7 @@ impl<'a> PointsMut<'a> {
 
     /// `start(to) - start(from)`: the vector between two points at the start of the
     /// substep, the commit residuals included so it is exact far from the origin too.
-    #[inline]
+    #[inline(always)]
     pub fn start_offset(&self, from: usize, to: usize) -> Vec2 {
         Vec2::new(
             (self.start_x[to] - self.start_x[from]) + (self.resid_x[to] - self.resid_x[from]),
@@ -914,7 +914,7 @@ impl<'a> PointsMut<'a> {
     }
 
     /// Moves point `i` by `delta` (m).
-    #[inline]
+    #[inline(always)]
     pub fn translate(&mut self, i: usize, delta: Vec2) {
         self.disp_x[i] += delta.x;
         self.disp_y[i] += delta.y;

@@ -274,8 +274,10 @@ pub trait Stage: Any + Send {
     /// geometry (planes, colliders) with the surface's outward normal there, against
     /// another body with a zero normal. The stages that settle on contacts
     /// ([`settle`](Stage::settle)) push no point into fixed geometry, and leave a body
-    /// touching another to the iterations. The default holds none.
-    fn held_points(&self, held: &mut Vec<Held>) {
+    /// touching another to the iterations. Appended in order of point, the world merges
+    /// the stages' lists in one pass; in any other order it sorts them first. The default
+    /// holds none.
+    fn held_points(&mut self, held: &mut Vec<Held>) {
         let _ = held;
     }
 

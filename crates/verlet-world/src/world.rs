@@ -279,7 +279,8 @@ pub struct World {
     /// Where the commits record the points they hold in place ([`integrate::Held`]).
     held: integrate::Held,
     /// Scratch: the points on fixed geometry this substep, and the stages that hold them.
-    held_scratch: Vec<Held>,
+    /// Scratch: the points the contacts held this substep, and a list to merge them in.
+    held_scratch: (Vec<Held>, Vec<Held>),
     holders: Vec<Active>,
     /// The points the last step held in place, sorted: what [`World::health`] lists.
     repaired: Vec<u32>,
@@ -325,7 +326,7 @@ impl World {
             islands: Islands::default(),
             forced: false,
             held: integrate::Held::default(),
-            held_scratch: Vec::new(),
+            held_scratch: (Vec::new(), Vec::new()),
             holders: Vec::new(),
             repaired: Vec::new(),
             time: 0.0,
@@ -1217,12 +1218,12 @@ impl World {
         if !self.active.iter().any(settles) {
             return;
         }
-        let mut held = std::mem::take(&mut self.held_scratch);
+        let (mut held, mut merged) = std::mem::take(&mut self.held_scratch);
         let mut holders = std::mem::take(&mut self.holders);
         held.clear();
         holders.clear();
         for a in &self.active {
-            let stage = &self.stages[a.index].stage;
+            let stage = &mut self.stages[a.index].stage;
             if stage.phase() == verlet_core::Phase::Contact {
                 // Only a stage holding points against fixed geometry solves again: a body
                 // touching another is not settled.
@@ -1232,14 +1233,10 @@ impl World {
                 if fixed {
                     holders.push(*a);
                 }
+                merge_held(&mut held, before, &mut merged);
             }
         }
         if !held.is_empty() {
-            // By point, then normal: the same order whatever order the stages found them.
-            held.sort_unstable_by(|a, b| {
-                let key = |h: &Held| (h.point, h.normal.x.to_bits(), h.normal.y.to_bits());
-                key(a).cmp(&key(b))
-            });
             let mut view = PointsMut::from_slices(self.points.slices_mut());
             let ctx = ctx.at(ctx.substep, ctx.iterations);
             for &Active { pos, index } in &self.active {
@@ -1260,7 +1257,7 @@ impl World {
                     .stage(&mut self.stats.stages[pos], || stage.solve(&mut view, &ctx));
             }
         }
-        (self.held_scratch, self.holders) = (held, holders);
+        (self.held_scratch, self.holders) = ((held, merged), holders);
     }
 
     /// The fast path of a world no active stage of which has velocity work: this
@@ -1574,5 +1571,69 @@ impl Clock {
         } else {
             f()
         }
+    }
+}
+
+/// The order the settling stages read held points in: by point, then normal, the same
+/// whatever order the stages found them in.
+fn held_key(h: &Held) -> (u32, u32, u32) {
+    (h.point, h.normal.x.to_bits(), h.normal.y.to_bits())
+}
+
+/// Merges the run `held[from..]` a stage just appended into the sorted `held[..from]`:
+/// one pass when the run came in order of point, as the built-in stages give it, a sort of
+/// the run first when not. The result is the sort of the whole list by [`held_key`].
+fn merge_held(held: &mut Vec<Held>, from: usize, scratch: &mut Vec<Held>) {
+    let run = &mut held[from..];
+    if !run.is_sorted_by_key(held_key) {
+        run.sort_unstable_by_key(held_key);
+    }
+    if from == 0 || from == held.len() || held_key(&held[from - 1]) <= held_key(&held[from]) {
+        return;
+    }
+    scratch.clear();
+    let (before, run) = held.split_at(from);
+    let (mut x, mut y) = (0, 0);
+    while x < before.len() && y < run.len() {
+        if held_key(&run[y]) < held_key(&before[x]) {
+            scratch.push(run[y]);
+            y += 1;
+        } else {
+            scratch.push(before[x]);
+            x += 1;
+        }
+    }
+    scratch.extend_from_slice(&before[x..]);
+    scratch.extend_from_slice(&run[y..]);
+    std::mem::swap(held, scratch);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs in order of point are merged, runs out of order sorted first; either way the
+    /// list ends as the sort of the whole by point, then normal.
+    #[test]
+    fn held_points_merge_to_the_sort_of_the_whole() {
+        let h = |point: u32, x: f32| Held {
+            point,
+            normal: Vec2::new(x, 0.0),
+        };
+        let runs: [&[Held]; 4] = [
+            &[h(1, 0.0), h(4, 1.0), h(9, 0.0)],
+            &[h(0, 1.0), h(4, 0.0), h(4, 1.0), h(12, 1.0)],
+            &[h(7, 0.0), h(2, 1.0), h(3, 0.0)],
+            &[],
+        ];
+        let (mut held, mut scratch) = (Vec::new(), Vec::new());
+        for run in runs {
+            let from = held.len();
+            held.extend_from_slice(run);
+            merge_held(&mut held, from, &mut scratch);
+        }
+        let mut sorted: Vec<Held> = runs.concat();
+        sorted.sort_by_key(held_key);
+        assert_eq!(held, sorted);
     }
 }
