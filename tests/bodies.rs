@@ -364,6 +364,84 @@ fn bodies_that_are_wrong_are_refused_and_change_nothing() {
     assert_eq!(w.stage(l.bodies).unwrap().len(), 1);
 }
 
+/// A blob of 32 points built by `blob` (returning its area constraint and its points) on a
+/// plane with friction, in a world of `substeps` x `iterations` damped at 1/s: the worst
+/// area error and the deepest point below the ground over its sixth second.
+fn resting_blob(
+    projection: Projection,
+    substeps: u32,
+    iterations: u32,
+    blob: impl FnOnce(&mut World, &Layers, &BlobSpec) -> (usize, Vec<usize>),
+) -> (f32, f32) {
+    let mut w = World::new(WorldConfig {
+        substeps,
+        iterations,
+        damping: Damping::from_rate(1.0).unwrap(),
+        ..Default::default()
+    })
+    .unwrap();
+    let l = Layers::add(&mut w, projection).unwrap();
+    let ground = Material::new(0.2).unwrap().with_friction(0.5, 0.4).unwrap();
+    l.add_ground(&mut w, 0.0, ground).unwrap();
+    let spec = BlobSpec::new(vec2(0.0, 0.3), 0.25, 32);
+    let (poly, ring) = blob(&mut w, &l, &spec);
+    let (mut area, mut sink) = (0.0f32, 0.0f32);
+    for frame in 0..360 {
+        w.step(DT).unwrap();
+        if frame < 300 {
+            continue;
+        }
+        let a = w.stage(l.areas).unwrap();
+        let (now, target) = (
+            a.area(w.points(), poly).unwrap(),
+            a.target_area(poly).unwrap(),
+        );
+        area = area.max((now / target - 1.0).abs());
+        for &i in &ring {
+            sink = sink.max(-w.points().position(i).unwrap().y);
+        }
+    }
+    (area, sink)
+}
+
+/// The settling finds a polygon's held points by their indices, whatever they are: a blob
+/// whose ring skips another point's index (its points are not one run of indices) rests on
+/// the ground as the same blob over one run does, within 1e-5 of its area and 0.1 mm of
+/// the ground. (Were its held points missed, it would lose the 1.2e-4 of its area the
+/// contacts take without the settling.)
+#[test]
+fn a_blob_over_scattered_indices_settles_as_one_over_a_run() {
+    let settled = |gap: bool| {
+        resting_blob(Projection::Xpbd, 8, 2, |w, l, spec| {
+            let mut ring = Vec::new();
+            for k in 0..spec.points {
+                if gap && k == spec.points / 2 {
+                    w.add_point(Point::new(vec2(3.0, 2.0)).pinned()).unwrap();
+                }
+                let a = std::f32::consts::TAU * k as f32 / spec.points as f32;
+                let at = spec.centre + vec2(a.cos(), a.sin()) * spec.radius;
+                ring.push(
+                    w.add_point(Point::new(at).with_mass(spec.point_mass))
+                        .unwrap(),
+                );
+            }
+            let n = ring.len();
+            w.edit_stage(l.links, |d, p| {
+                d.add_all(p, (0..n).map(|k| (ring[k], ring[(k + 1) % n], spec.link)))
+            })
+            .unwrap();
+            let poly = w
+                .edit_stage(l.areas, |a, p| a.add(p, ring.iter().copied(), spec.area))
+                .unwrap();
+            (poly, ring)
+        })
+    };
+    let (run, scattered) = (settled(false), settled(true));
+    println!("one run: {run:?}; scattered: {scattered:?}");
+    assert!(scattered.0 < 1e-5 && scattered.1 < 1e-4, "{scattered:?}");
+    assert!((scattered.0 - run.0).abs() < 1e-6, "{run:?} {scattered:?}");
+}
+
 /// A blob resting on the ground keeps its area and its footing: the area stage settles after
 /// the contacts (`Stage::settle`) and the plane has the last word. At the defaults within
 /// 1e-5 of its area and 0.1 mm of the ground; at every projection, 1-32 substeps and 1-4
@@ -372,35 +450,10 @@ fn bodies_that_are_wrong_are_refused_and_change_nothing() {
 #[test]
 fn a_blob_on_the_ground_keeps_its_area_and_its_footing() {
     let settled = |projection, substeps, iterations| {
-        let mut w = World::new(WorldConfig {
-            substeps,
-            iterations,
-            damping: Damping::from_rate(1.0).unwrap(),
-            ..Default::default()
+        resting_blob(projection, substeps, iterations, |w, l, spec| {
+            let b = scene::blob(w, l.links, l.areas, spec).unwrap();
+            (b.area, b.points.collect())
         })
-        .unwrap();
-        let l = Layers::add(&mut w, projection).unwrap();
-        let ground = Material::new(0.2).unwrap().with_friction(0.5, 0.4).unwrap();
-        l.add_ground(&mut w, 0.0, ground).unwrap();
-        let spec = BlobSpec::new(vec2(0.0, 0.3), 0.25, 32);
-        let b = scene::blob(&mut w, l.links, l.areas, &spec).unwrap();
-        let (mut area, mut sink) = (0.0f32, 0.0f32);
-        for frame in 0..360 {
-            w.step(DT).unwrap();
-            if frame < 300 {
-                continue;
-            }
-            let a = w.stage(l.areas).unwrap();
-            let (now, target) = (
-                a.area(w.points(), b.area).unwrap(),
-                a.target_area(b.area).unwrap(),
-            );
-            area = area.max((now / target - 1.0).abs());
-            for i in b.points.clone() {
-                sink = sink.max(-w.points().position(i).unwrap().y);
-            }
-        }
-        (area, sink)
     };
     let (area, sink) = settled(Projection::Xpbd, 8, 2);
     println!(

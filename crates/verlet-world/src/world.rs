@@ -278,8 +278,8 @@ pub struct World {
     forced: bool,
     /// Where the commits record the points they hold in place ([`integrate::Held`]).
     held: integrate::Held,
-    /// Scratch: the points on fixed geometry this substep, and the stages that hold them.
-    /// Scratch: the points the contacts held this substep, and a list to merge them in.
+    /// Scratch: the points the contacts held this substep and a list to merge them in,
+    /// and the stages that hold points on fixed geometry.
     held_scratch: (Vec<Held>, Vec<Held>),
     holders: Vec<Active>,
     /// The points the last step held in place, sorted: what [`World::health`] lists.
