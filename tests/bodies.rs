@@ -364,6 +364,46 @@ fn bodies_that_are_wrong_are_refused_and_change_nothing() {
     assert_eq!(w.stage(l.bodies).unwrap().len(), 1);
 }
 
+/// Frictionless blobs stacked four high in a box as wide as one come to rest at 8 x 2,
+/// damped at 2/s: the body contacts are swept in order of point and back again in turn.
+/// (Swept always in one order, the order's bias drove the second blob's skin around it, and
+/// it was still turning at 13 cm/s after 20 s.) The links are coloured: swept in insertion
+/// order, as a free ring's are by default, their own order's bias still turns the skin.
+#[test]
+fn frictionless_blobs_stacked_in_a_box_come_to_rest() {
+    let mut w = World::new(WorldConfig {
+        damping: Damping::from_rate(2.0).unwrap(),
+        ..Default::default()
+    })
+    .unwrap();
+    let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
+    w.edit_stage(l.links, |d, _| d.set_solver(LinkSolver::Coloured))
+        .unwrap();
+    let slick = Material::default();
+    l.add_ground(&mut w, 0.0, slick).unwrap();
+    w.edit_stage(l.planes, |p, _| {
+        p.add(Plane::new(vec2(1.0, 0.0), vec2(0.0, 0.0))?, slick);
+        p.add(Plane::new(vec2(-1.0, 0.0), vec2(0.6, 0.0))?, slick);
+        Ok::<_, WorldError>(())
+    })
+    .unwrap();
+    for k in 0..4 {
+        let spec = BlobSpec {
+            point_radius: 0.02,
+            ..BlobSpec::new(vec2(0.3, 0.5 + 0.6 * k as f32), 0.25, 32)
+        };
+        l.add_blob_body(&mut w, &spec, slick).unwrap();
+    }
+    for _ in 0..1200 {
+        w.step(DT).unwrap();
+    }
+    let fastest = (0..w.points().len())
+        .map(|i| w.points().velocity(i).unwrap().norm())
+        .fold(0.0f32, f32::max);
+    println!("fastest point after 20 s: {fastest:.2e} m/s");
+    assert!(fastest < 1e-3, "{fastest} m/s");
+}
+
 /// A blob of 32 points built by `blob` (returning its area constraint and its points) on a
 /// plane with friction, in a world of `substeps` x `iterations` damped at 1/s: the worst
 /// area error and the deepest point below the ground over its sixth second.

@@ -65,18 +65,24 @@
 //!
 //! Swept by `cargo run --release --example body_sweep` (PBD, XPBD and SHAKE; 1, 2, 4, 8,
 //! 16 and 32 substeps of a 60 Hz frame; 1 to 4 iterations), twelve blobs dropped into a box
-//! and an 80-link rope heaped on itself hold from 2 substeps on. No point ends inside
-//! another blob. The rope's links cross 573 to 827 times over 4 s (counting each pair each
-//! frame) at 2 x 1, and never from 2 x 2 on. The deepest penetration after the first 2 s
-//! falls from up to 0.25 mm at 2 x 1 to under 1 µm at 16 x 2, and the worst blob's area
-//! error from up to 6.8 % to 0.03 %, with every added substep and iteration (one
-//! exception: XPBD at 2 substeps, 0.11 mm at one iteration and 0.16 mm at two). At one
-//! substep they do not hold. The rope passes through itself at every iteration count and
-//! projection. The blobs, falling up to 13 cm a substep against points of 2 cm radius,
-//! hold only at four iterations with PBD or XPBD (0.28 and 0.41 mm, areas 6.3 % off). At
-//! fewer iterations, and with SHAKE, they end in each other: 96 to 310 points inside other
-//! blobs, areas 38 % to 323 % off. Use at least two substeps for bodies that touch; the
-//! default is eight.
+//! hold from 2 substeps on: no point ends inside another blob. The deepest penetration
+//! after the first 2 s falls from up to 0.20 mm at 2 x 1 to under 1 µm at 16 x 2, and the
+//! worst blob's area error from up to 6.7 % to 0.04 %, with every added substep and
+//! iteration (one exception: XPBD at 2 x 3, 0.012 mm against 0.010 at 2 x 2). At one
+//! substep they do not hold: the blobs, falling up to 13 cm a substep against points of
+//! 2 cm radius, end in each other at every projection and iteration count (49 to 371 points
+//! inside other blobs, areas 18 % to 387 % off). An 80-link rope heaped on itself is the
+//! harder case: from 12 starts a little apart (its first point thrown at 0.5 to 1.05 m/s),
+//! it passed through itself in some at every setting below 4 x 2 (all 12 at 2 x 1, 6 to 8
+//! at 2 x 2, up to 3 at 2 x 3 and 1 at 4 x 1) and in none at 4 x 2, 8 x 1 or 8 x 2. Use
+//! at least two
+//! substeps for bodies that touch, four for ropes that fold onto themselves; the default is
+//! eight.
+//!
+//! The contacts are swept in order of point, and every other sweep the other way round.
+//! A sweep always in one order biases a closed body's skin the way it goes: frictionless
+//! blobs stacked four high in a box kept turning at 13 cm/s after 20 s at 8 x 2, damped at
+//! 2/s, and come to rest (`tests/bodies.rs`).
 //!
 //! # Why it is a stage of the collide layer
 //!
@@ -1060,6 +1066,22 @@ impl Bodies {
         }
     }
 
+    /// Live candidate `k`'s contact found and resolved, in one iteration.
+    #[inline]
+    fn solve_contact(&mut self, points: &mut PointsMut<'_>, k: usize, ctx: &StepContext) {
+        let l = self.live[k];
+        match self.meet(&*points, &l) {
+            Some((normal, mut depth, t)) => {
+                if l.exit {
+                    // Out of a body at no more than the push speed.
+                    depth = depth.min(self.push_speed * ctx.dt / ctx.iterations as f32);
+                }
+                self.resolve(points, k, normal, depth, t, ctx.inv_dt)
+            }
+            None => self.touches[k].clear(),
+        }
+    }
+
     /// The contact distance of live candidate `l` at edge parameter `t` (m).
     #[inline]
     fn contact_radius(&self, l: &Live, t: f32) -> f32 {
@@ -1409,19 +1431,15 @@ impl Stage for Bodies {
         self.reset_touches(points, first);
     }
 
+    /// The contacts one after another, in order of point, and every other sweep (counted
+    /// over the substeps' iterations) the other way round: a sweep always in one order
+    /// drives a ring's skin around in that order, as the points it moves first are pushed
+    /// again by those it moves after.
     fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
-        for k in 0..self.live.len() {
-            let l = self.live[k];
-            match self.meet(&*points, &l) {
-                Some((normal, mut depth, t)) => {
-                    if l.exit {
-                        // Out of a body at no more than the push speed.
-                        depth = depth.min(self.push_speed * ctx.dt / ctx.iterations as f32);
-                    }
-                    self.resolve(points, k, normal, depth, t, ctx.inv_dt)
-                }
-                None => self.touches[k].clear(),
-            }
+        let n = self.live.len();
+        let backward = (ctx.substep * ctx.iterations + ctx.iteration) % 2 == 1;
+        for step in 0..n {
+            self.solve_contact(points, if backward { n - 1 - step } else { step }, ctx);
         }
     }
 
