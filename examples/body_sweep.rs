@@ -5,14 +5,20 @@
 //! For the pile it prints the fastest point and the deepest penetration over the last 2 of
 //! 4 s, then the points inside another blob and the worst area error at the end. For the
 //! rope it prints how many pairs of links crossed (counted each frame) and the fastest
-//! point. About a minute.
+//! point.
+//!
+//! One start can be lucky, so a second table runs both scenes from several starts a little
+//! apart at the settings near where they begin to hold: the pile from 8 (every other
+//! column of blobs shifted by 0 to 28 mm), the rope from 12 (its first point thrown at 0.5
+//! to 1.05 m/s), and counts the starts that fail: a pile with a point inside another blob,
+//! a rope whose links crossed. About two minutes.
 //!
 //! `cargo run --release --example body_sweep`
 
 use verlet::prelude::*;
 /// The pile at `p`, `s` substeps and `it` iterations: fastest speed (m/s), deepest
 /// penetration (m), points inside another blob, worst area error (fraction).
-fn pile(p: Projection, s: u32, it: u32) -> (f32, f32, usize, f32) {
+fn pile(p: Projection, s: u32, it: u32, shift: f32) -> (f32, f32, usize, f32) {
     let mut w = World::new(WorldConfig {
         substeps: s,
         iterations: it,
@@ -31,7 +37,8 @@ fn pile(p: Projection, s: u32, it: u32) -> (f32, f32, usize, f32) {
     .unwrap();
     let mut blobs = vec![];
     for k in 0..12 {
-        let centre = vec2(0.3 + (k % 3) as f32 * 0.6, 0.3 + (k / 3) as f32 * 0.6);
+        let x = 0.3 + (k % 3) as f32 * 0.6 + if k % 2 == 1 { shift } else { 0.0 };
+        let centre = vec2(x, 0.3 + (k / 3) as f32 * 0.6);
         let spec = BlobSpec {
             point_radius: 0.02,
             ..BlobSpec::new(centre, 0.25, 32)
@@ -73,8 +80,9 @@ fn pile(p: Projection, s: u32, it: u32) -> (f32, f32, usize, f32) {
         .fold(0.0f32, f32::max);
     (vmax, pen, inside, area)
 }
-/// The rope heap at `p`, `s` substeps and `it` iterations: link crossings, fastest speed.
-fn rope(p: Projection, s: u32, it: u32) -> (usize, f32) {
+/// The rope heap at `p`, `s` substeps and `it` iterations, its first point thrown at `throw`
+/// m/s: link crossings, fastest speed.
+fn rope(p: Projection, s: u32, it: u32, throw: f32) -> (usize, f32) {
     let mut w = World::new(WorldConfig {
         substeps: s,
         iterations: it,
@@ -96,7 +104,7 @@ fn rope(p: Projection, s: u32, it: u32) -> (usize, f32) {
         .unwrap();
     w.edit_stage(l.bodies, |b, _| b.set_self_collision(body, true))
         .unwrap();
-    w.set_velocity(r.points.start, vec2(0.8, 0.0)).unwrap();
+    w.set_velocity(r.points.start, vec2(throw, 0.0)).unwrap();
     let n = r.points.len();
     let at = |w: &World, k: usize| w.points().position(r.points.start + k).unwrap();
     let mut crossings = 0;
@@ -128,8 +136,8 @@ fn main() {
     for p in [Projection::Pbd, Projection::Xpbd, Projection::Shake] {
         for s in [1u32, 2, 4, 8, 16, 32] {
             for it in 1..=4u32 {
-                let (v, pen, inside, area) = pile(p, s, it);
-                let (cr, rv) = rope(p, s, it);
+                let (v, pen, inside, area) = pile(p, s, it, 0.0);
+                let (cr, rv) = rope(p, s, it, 0.8);
                 println!(
                     "{:>5} {:>3} {:>3} | pile: {:>8.3} {:>10.3} {:>6} {:>9.4} | rope: {:>9} {:>8.3}",
                     format!("{p:?}"),
@@ -143,6 +151,41 @@ fn main() {
                     rv
                 );
             }
+        }
+    }
+    println!(
+        "\nfrom several starts: the piles with a point inside another blob (and the worst area"
+    );
+    println!("error of any), the ropes whose links crossed");
+    for p in [Projection::Pbd, Projection::Xpbd, Projection::Shake] {
+        for (s, it) in [
+            (1u32, 4u32),
+            (2, 1),
+            (2, 2),
+            (2, 3),
+            (4, 1),
+            (4, 2),
+            (8, 1),
+            (8, 2),
+        ] {
+            let piles: Vec<(usize, f32)> = (0..8)
+                .map(|k| {
+                    let (_, _, inside, area) = pile(p, s, it, 0.004 * k as f32);
+                    (inside, area)
+                })
+                .collect();
+            let failed = piles.iter().filter(|r| r.0 > 0).count();
+            let worst = piles.iter().map(|r| r.1).fold(0.0f32, f32::max);
+            let crossed = (0..12)
+                .filter(|&k| rope(p, s, it, 0.5 + 0.05 * k as f32).0 > 0)
+                .count();
+            println!(
+                "{:>5} {:>3} {:>3} | piles: {failed} of 8 ({:.2} %) | ropes: {crossed} of 12",
+                format!("{p:?}"),
+                s,
+                it,
+                worst * 100.0
+            );
         }
     }
 }
