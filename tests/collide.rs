@@ -97,10 +97,27 @@ fn a_ball_rebounds_to_restitution_squared_of_its_drop_height() {
 }
 
 /// A 4 x 2 block resting on an incline of `theta` (rad) through the origin, made of a
-/// plane or of a turned cuboid, for `seconds`; returns how far its centre moved down the
-/// slope (m).
+/// plane or of a turned cuboid, for `seconds` at 8 substeps of 2 iterations; returns how far
+/// its centre moved down the slope (m).
 fn slide(theta: f32, material: Material, cuboid: bool, seconds: f32) -> f32 {
-    let mut w = world(8);
+    slide_at(theta, material, cuboid, seconds, 8, 2)
+}
+
+/// [`slide`] at `substeps` x `iterations`.
+fn slide_at(
+    theta: f32,
+    material: Material,
+    cuboid: bool,
+    seconds: f32,
+    substeps: u32,
+    iterations: u32,
+) -> f32 {
+    let mut w = World::new(WorldConfig {
+        substeps,
+        iterations,
+        ..Default::default()
+    })
+    .unwrap();
     let links = w
         .add_stage(DistanceConstraints::new(Projection::Xpbd))
         .unwrap();
@@ -144,6 +161,43 @@ fn a_block_on_an_incline_stays_put_while_static_friction_holds() {
     for cuboid in [false, true] {
         let s = slide(theta, grip, cuboid, 2.0);
         assert!(s.abs() < 1e-4, "cuboid {cuboid}: crept {s} m");
+    }
+}
+
+/// The same block holds at every setting, and creeps less with more work: a corner that
+/// exceeds its cone for a moment, before the links have spread the load, slips a little at
+/// `mu_s N` and keeps static friction (`SLIP_LENGTH`). (Switched to kinetic friction the
+/// substep after it broke away, the block held only at two iterations a substep and slid
+/// off at one, three and four, at any number of substeps.)
+#[test]
+fn a_block_on_an_incline_holds_at_every_substep_and_iteration_count() {
+    let theta = 0.35f32;
+    let grip = Material::default().with_friction(0.4, 0.3).unwrap();
+    for cuboid in [false, true] {
+        let mut worst = (0.0f32, String::new());
+        for substeps in [2, 4, 8, 16, 32] {
+            let mut before = f32::INFINITY;
+            for iterations in 1..=4 {
+                let s = slide_at(theta, grip, cuboid, 2.0, substeps, iterations).abs();
+                assert!(
+                    s < 1e-3,
+                    "cuboid {cuboid} at {substeps} x {iterations}: crept {s} m"
+                );
+                assert!(
+                    s <= before * 1.05 + 1e-6,
+                    "cuboid {cuboid} at {substeps} x {iterations}: crept {s} m, {before} m at one iteration fewer"
+                );
+                before = s;
+                if s > worst.0 {
+                    worst = (s, format!("{substeps} x {iterations}"));
+                }
+            }
+        }
+        println!(
+            "cuboid {cuboid}: crept at most {:.3} mm ({})",
+            worst.0 * 1e3,
+            worst.1
+        );
     }
 }
 

@@ -66,16 +66,16 @@
 //! Swept by `cargo run --release --example body_sweep` (PBD, XPBD and SHAKE; 1, 2, 4, 8,
 //! 16 and 32 substeps of a 60 Hz frame; 1 to 4 iterations), twelve blobs dropped into a box
 //! hold from 2 substeps on: no point ends inside another blob. The deepest penetration
-//! after the first 2 s falls from up to 0.20 mm at 2 x 1 to under 1 µm at 16 x 2, and the
+//! after the first 2 s falls from up to 0.22 mm at 2 x 1 to under 1 µm at 16 x 2, and the
 //! worst blob's area error from up to 6.7 % to 0.04 %, with every added substep and
-//! iteration (one exception: XPBD at 2 x 3, 0.012 mm against 0.010 at 2 x 2), and from 8
+//! iteration (one exception: PBD at 2 x 3, 0.016 mm against 0.012 at 2 x 2), and from 8
 //! starts a little apart the same from 2 x 1 on. At one substep they do not hold: the
 //! blobs, falling up to 13 cm a substep against points of 2 cm radius, end in each other at
-//! every projection and iteration count (49 to 371 points inside other blobs, areas 18 % to
-//! 387 % off; 7 of the 8 starts at 1 x 4). An 80-link rope heaped on itself is the harder
-//! case: from 12 starts (its first point thrown at 0.5 to 1.05 m/s) it passed through
-//! itself in some at every setting below 4 x 2 (all 12 at 2 x 1, 6 to 8 at 2 x 2, up to 3
-//! at 2 x 3, 1 at 4 x 1) and in none at 4 x 2, 8 x 1 or 8 x 2. Use at least two substeps
+//! every projection and iteration count (52 to 294 points inside other blobs, areas 38 % to
+//! 308 % off; 7 or 8 of the 8 starts at 1 x 4). An 80-link rope heaped on itself is the
+//! harder case: from 12 starts (its first point thrown at 0.5 to 1.05 m/s) it passed
+//! through itself in some at 2 substeps (all 12 at 2 x 1, 6 to 8 at 2 x 2, 1 at 2 x 3), in
+//! 2 with SHAKE at 8 x 1, and in none at 4 x 1, 4 x 2 or 8 x 2. Use at least two substeps
 //! for bodies that touch, four for ropes that fold onto themselves; the default is eight.
 //!
 //! The contacts are swept in order of point, and every other sweep the other way round.

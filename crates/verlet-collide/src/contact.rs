@@ -28,11 +28,17 @@
 //!
 //! Kinetic friction is for contacts that are sliding. A contact that was holding and is
 //! pushed past the static cone breaks away at `mu_s N` — the friction force is continuous
-//! at the moment of breaking — and gets `mu_k N` from the next substep on, for as long as
-//! it keeps sliding. Without that rule a contact overloaded for a single substep (the
-//! corner of a block of linked points, before its links have spread the load to its
-//! neighbours) would drop at once to the kinetic bound, slip, load its neighbours beyond
-//! theirs, and set the whole block sliding on an incline it should grip.
+//! at the moment of breaking — and keeps `mu_s N` until its point has slid
+//! [`SLIP_LENGTH`] without gripping again; from then on it gets `mu_k N`, for as long as it
+//! keeps sliding. Without that rule a contact overloaded for a moment (the corner of a
+//! block of linked points, before its links have spread the load to its neighbours) would
+//! drop to the kinetic bound, slip, load its neighbours beyond theirs, and set the whole
+//! block sliding on an incline it should grip. With the switch one substep after the
+//! breaking away, as it was, a 4 x 2 block on an incline of 0.35 rad with `mu_s` 0.4 and
+//! `mu_k` 0.3 held at two iterations a substep and slid off at one, three and four, at any
+//! number of substeps: the cone a corner exceeds for a moment depends on how far the links'
+//! iterations have spread the load. A block that does slide is at `mu_k N` within its first
+//! tenth of a millimetre.
 //!
 //! This is the rule of the position-based particle solvers (Macklin et al., "Unified
 //! Particle Physics for Real-Time Applications", 2014, section 6.1; Müller et al.,
@@ -63,6 +69,11 @@ use crate::material::Material;
 /// Within this distance (m) of the surface after the last iteration a contact still
 /// counts as touching, for restitution.
 pub(crate) const TOUCH_SLOP: f32 = 1e-4;
+
+/// How far (m) a point slides past its static cone, without gripping again, before its
+/// contacts take kinetic friction (see the module docs): the slip a corner of a body makes
+/// while its links spread a load keeps static friction.
+pub const SLIP_LENGTH: f32 = 1e-4;
 
 /// A point touching a plane or collider during the last step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -109,8 +120,10 @@ pub(crate) struct Touch {
     rubbed: f32,
     /// Whether the point was sliding at the end of the previous substep.
     was_sliding: bool,
-    /// Whether friction let it slide at the last iteration.
+    /// Whether friction let it slide at the last iteration, and how far (m, along the
+    /// surface) it left the point to slide then.
     slid: bool,
+    slip: f32,
     /// The effective inverse mass of the contact (1/kg): the point's, against a fixed
     /// surface; for a contact between two bodies, the sum the correction is shared by.
     pub weight: f32,
@@ -132,6 +145,7 @@ impl Touch {
             rubbed: 0.0,
             was_sliding,
             slid: false,
+            slip: 0.0,
             weight,
         }
     }
@@ -159,6 +173,7 @@ impl Touch {
         } else {
             wanted.clamp(-grip, grip) // breaking away: friction is continuous at mu_s N
         };
+        self.slip = (wanted - rubbed).abs();
         let step = rubbed - self.rubbed;
         self.rubbed = rubbed;
         push + tangent * step
@@ -246,13 +261,19 @@ impl Touch {
 /// they break away (see the module docs).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Sliding {
-    flags: Vec<bool>,
+    /// Per point: how far (m) it has slid past its static cone since it last gripped.
+    slid: Vec<f32>,
+    /// Scratch for the update: whether some contact of each point slid this substep, and
+    /// how far.
+    sliding_now: Vec<bool>,
+    slip_now: Vec<f32>,
 }
 
 impl Sliding {
-    /// Writes which points slid, for a snapshot.
+    /// Writes how far each point has slid, for a snapshot.
     pub fn save_state(&self, out: &mut StateWriter) {
-        out.bools(&self.flags);
+        let bits: Vec<u32> = self.slid.iter().map(|d| d.to_bits()).collect();
+        out.u32s(&bits);
     }
 
     /// Reads back what [`Sliding::save_state`] wrote, for at most `points` points.
@@ -261,27 +282,51 @@ impl Sliding {
         input: &mut StateReader<'_>,
         points: usize,
     ) -> Result<(), CoreError> {
-        input.bools_upto("sliding points", points, &mut self.flags)
+        let mut bits = Vec::new();
+        input.u32s_upto("sliding points", points, &mut bits)?;
+        let slid: Vec<f32> = bits.into_iter().map(f32::from_bits).collect();
+        if !slid.iter().all(|d| d.is_finite() && *d >= 0.0) {
+            return Err(CoreError::BadState {
+                what: "sliding points".into(),
+                why: "a distance slid that is negative or not finite".into(),
+            });
+        }
+        self.slid = slid;
+        Ok(())
     }
 
     /// Sizes the record to `n` points (new points are not sliding).
     pub fn resize(&mut self, n: usize) {
-        self.flags.resize(n, false);
+        self.slid.resize(n, 0.0);
     }
 
-    /// Whether point `i` was sliding.
+    /// Whether point `i` is sliding: it has slid [`SLIP_LENGTH`] past its static cone
+    /// without gripping again.
     #[inline]
     pub fn get(&self, i: usize) -> bool {
-        self.flags[i]
+        self.slid[i] > SLIP_LENGTH
     }
 
-    /// Records the substep just solved: a point is sliding if any of its contacts slid.
+    /// Records the substep just solved: a point some contact of which slid has slid that
+    /// much further; any other point grips, and starts again from nothing.
     pub fn update(&mut self, touches: &[Touch]) {
-        self.flags.fill(false);
-        for t in touches {
-            if t.slid {
-                self.flags[t.point as usize] = true;
-            }
+        let n = self.slid.len();
+        self.sliding_now.clear();
+        self.sliding_now.resize(n, false);
+        self.slip_now.clear();
+        self.slip_now.resize(n, 0.0);
+        for t in touches.iter().filter(|t| t.slid) {
+            let i = t.point as usize;
+            self.sliding_now[i] = true;
+            self.slip_now[i] += t.slip;
+        }
+        for ((slid, &now), &slip) in self
+            .slid
+            .iter_mut()
+            .zip(&self.sliding_now)
+            .zip(&self.slip_now)
+        {
+            *slid = if now { *slid + slip } else { 0.0 };
         }
     }
 }

@@ -80,7 +80,7 @@ pub mod shape;
 pub use parry2d as parry;
 
 pub use body::{Bodies, DEFAULT_PUSH_SPEED, Outline, Touching};
-pub use contact::{Contact, Contacts};
+pub use contact::{Contact, Contacts, SLIP_LENGTH};
 pub use error::CollideError;
 pub use material::Material;
 pub use plane::{Plane, Planes};

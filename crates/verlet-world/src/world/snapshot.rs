@@ -9,8 +9,9 @@ use crate::error::WorldError;
 
 /// The first bytes of every snapshot.
 const MAGIC: &[u8; 8] = b"VERLETSS";
-/// The format's version; a snapshot of another is refused.
-const VERSION: u32 = 1;
+/// The format's version; a snapshot of another is refused. Version 2: the contact stages
+/// keep how far each point has slid, not whether it slid.
+const VERSION: u32 = 2;
 
 /// A world's state at one moment, as bytes: [`World::snapshot`] takes it,
 /// [`World::restore`] puts it back, [`Snapshot::to_bytes`] and [`Snapshot::from_bytes`]
