@@ -26,14 +26,17 @@
 //! resting on the ground rolling at 2 cm/s after 4 s, its one loop-closing link corrected
 //! apart from the rest
 //! (`a_blob_comes_to_rest_on_every_shape_kind_without_sinking_in`), and colour order lets a
-//! block of linked points creep 1.19 m down an incline its static friction holds in
-//! insertion order (`a_block_on_an_incline_stays_put_while_static_friction_holds`).
+//! block of linked points creep down an incline its static friction holds in insertion
+//! order: 1.19 m at 2 x 1 and 2.4 mm at 8 x 4 (0.026 mm at 8 x 2), where insertion order
+//! creeps at most 0.43 mm at any of 2-32 substeps and 1-4 iterations
+//! (`a_block_on_an_incline_holds_at_every_substep_and_iteration_count`).
 //!
 //! Each iteration solves the forest, then the other links. The other order (the forest
 //! last, so that it holds exactly at the end of every iteration) was measured too: on a
 //! swinging 128 x 128 curtain it stretched more at every substep count below 8 (strain
 //! 1.1e-3 against 6.1e-4 at 4 x 1), and it let a block of linked points creep down an
-//! incline its friction should hold (`a_block_on_an_incline_stays_put_while_static_friction_holds`),
+//! incline its friction should hold (`a_block_on_an_incline_stays_put_while_static_friction_holds`,
+//! measured while a contact turned kinetic the substep after it first broke away),
 //! because the contacts that follow the links then saw the forest's whole correction
 //! each iteration. The forest is grown again after a structural edit, and when the set's
 //! pins change (checked once a substep, by a count and a hash of which points are pinned).
@@ -70,10 +73,13 @@
 //! swinging curtain at 2 x 1 stays at a strain of 8 where the forward sweep alone
 //! overflowed (`one_forward_sweep_a_substep_diverges_on_a_swinging_curtain_and_the_default_does_not`).
 //! Chains and trees, and substeps of two or more iterations, keep one forward sweep per
-//! iteration: alternating the direction at every iteration was measured too, and let a
-//! block of linked points creep 1.17 m down an incline its friction holds
-//! (`a_block_on_an_incline_stays_put_while_static_friction_holds`). The parts of a mesh
-//! set with no pin are swept the same way.
+//! iteration. Alternating the direction at every iteration was measured too: it let a
+//! block of linked points creep 1.17 m down an incline its friction holds, while a contact
+//! turned kinetic the substep after it first broke away; with friction as it is now
+//! (`verlet_collide::SLIP_LENGTH`) the block holds
+//! either way, but a free blob with friction on a floor still rolls (21 cm/s against 37
+//! undamped at 8 x 2), so the sweeps keep one direction until that is understood. The
+//! parts of a mesh set with no pin are swept the same way.
 //!
 //! The mesh solver is stable at one iteration because its forest block is solved exactly
 //! and carries the load, so the loop-closing links see small, nearly uncoupled
