@@ -263,10 +263,13 @@ impl Touch {
 pub(crate) struct Sliding {
     /// Per point: how far (m) it has slid past its static cone since it last gripped.
     slid: Vec<f32>,
-    /// Scratch for the update: whether some contact of each point slid this substep, and
-    /// how far.
-    sliding_now: Vec<bool>,
-    slip_now: Vec<f32>,
+    /// The points whose distance is not zero, so that an update costs what the contacts
+    /// cost, not what the world's points do; and scratch for the next list.
+    moving: Vec<u32>,
+    next: Vec<u32>,
+    /// Scratch per point: how far its sliding contacts slipped this substep; NaN for a
+    /// point none of whose contacts slid (and between updates).
+    now: Vec<f32>,
 }
 
 impl Sliding {
@@ -291,6 +294,11 @@ impl Sliding {
                 why: "a distance slid that is negative or not finite".into(),
             });
         }
+        self.moving.clear();
+        self.moving
+            .extend((0..slid.len() as u32).filter(|&i| slid[i as usize] > 0.0));
+        self.now.clear();
+        self.now.resize(slid.len(), f32::NAN);
         self.slid = slid;
         Ok(())
     }
@@ -298,6 +306,8 @@ impl Sliding {
     /// Sizes the record to `n` points (new points are not sliding).
     pub fn resize(&mut self, n: usize) {
         self.slid.resize(n, 0.0);
+        self.now.resize(n, f32::NAN);
+        self.moving.retain(|&i| (i as usize) < n);
     }
 
     /// Whether point `i` is sliding: it has slid [`SLIP_LENGTH`] past its static cone
@@ -310,24 +320,26 @@ impl Sliding {
     /// Records the substep just solved: a point some contact of which slid has slid that
     /// much further; any other point grips, and starts again from nothing.
     pub fn update(&mut self, touches: &[Touch]) {
-        let n = self.slid.len();
-        self.sliding_now.clear();
-        self.sliding_now.resize(n, false);
-        self.slip_now.clear();
-        self.slip_now.resize(n, 0.0);
+        self.next.clear();
         for t in touches.iter().filter(|t| t.slid) {
             let i = t.point as usize;
-            self.sliding_now[i] = true;
-            self.slip_now[i] += t.slip;
+            if self.now[i].is_nan() {
+                self.now[i] = 0.0;
+                self.next.push(t.point);
+            }
+            self.now[i] += t.slip;
         }
-        for ((slid, &now), &slip) in self
-            .slid
-            .iter_mut()
-            .zip(&self.sliding_now)
-            .zip(&self.slip_now)
-        {
-            *slid = if now { *slid + slip } else { 0.0 };
+        for &i in &self.moving {
+            if self.now[i as usize].is_nan() {
+                self.slid[i as usize] = 0.0; // gripped again
+            }
         }
+        for &i in &self.next {
+            let i = i as usize;
+            self.slid[i] += self.now[i];
+            self.now[i] = f32::NAN;
+        }
+        std::mem::swap(&mut self.moving, &mut self.next);
     }
 }
 
