@@ -1272,7 +1272,7 @@ impl Stage for Bodies {
         self.held_mark = mark;
     }
 
-    /// Which points slid, the contacts and touching pairs of the last step, the pairs of
+    /// How far points have slid, the contacts and touching pairs of the last step, the pairs of
     /// bodies that met (they share an island) and the sleeping points reached; the bodies
     /// are checked.
     fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {

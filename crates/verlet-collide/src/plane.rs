@@ -198,7 +198,7 @@ impl Stage for Planes {
         }));
     }
 
-    /// The planes (moved at run time), which points slid and the contacts of the last
+    /// The planes (moved at run time), how far points have slid and the contacts of the last
     /// step.
     fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
         let planes: Vec<f32> = self

@@ -789,7 +789,7 @@ impl Stage for Colliders {
     }
 
     /// Where each collider is and how it moves (both change at run time, and kinematic
-    /// colliders move as they step), which points slid, the contacts of the last step and
+    /// colliders move as they step), how far points have slid, the contacts of the last step and
     /// the sleeping points a collider reached.
     fn save_state(&self, out: &mut StateWriter) -> Result<(), CoreError> {
         let pose = |p: &Isometry2| {
