@@ -371,28 +371,19 @@ fn bodies_that_are_wrong_are_refused_and_change_nothing() {
 /// order, as a free ring's are by default, their own order's bias still turns the skin.
 #[test]
 fn frictionless_blobs_stacked_in_a_box_come_to_rest() {
-    let mut w = World::new(WorldConfig {
+    let (mut w, l) = blob_world(WorldConfig {
         damping: Damping::from_rate(2.0).unwrap(),
         ..Default::default()
-    })
-    .unwrap();
-    let l = Layers::add(&mut w, Projection::Xpbd).unwrap();
-    w.edit_stage(l.links, |d, _| d.set_solver(LinkSolver::Coloured))
-        .unwrap();
-    let slick = Material::default();
-    l.add_ground(&mut w, 0.0, slick).unwrap();
-    w.edit_stage(l.planes, |p, _| {
-        p.add(Plane::new(vec2(1.0, 0.0), vec2(0.0, 0.0))?, slick);
-        p.add(Plane::new(vec2(-1.0, 0.0), vec2(0.6, 0.0))?, slick);
-        Ok::<_, WorldError>(())
-    })
-    .unwrap();
+    });
+    l.add_ground(&mut w, 0.0, Material::default()).unwrap();
+    column(&mut w, &l, 0.3);
     for k in 0..4 {
-        let spec = BlobSpec {
-            point_radius: 0.02,
-            ..BlobSpec::new(vec2(0.3, 0.5 + 0.6 * k as f32), 0.25, 32)
-        };
-        l.add_blob_body(&mut w, &spec, slick).unwrap();
+        blob(
+            &mut w,
+            &l,
+            vec2(0.0, 0.5 + 0.6 * k as f32),
+            Material::default(),
+        );
     }
     for _ in 0..1200 {
         w.step(DT).unwrap();

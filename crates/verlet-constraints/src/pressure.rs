@@ -292,6 +292,34 @@ impl AreaConstraints {
     }
 }
 
+impl AreaConstraints {
+    /// Fills the scratch for polygon `k`: each point relative to the first (small numbers,
+    /// exact far from the origin) and its inverse mass, with the chords sized to match
+    /// (sized once: after the first substep this allocates nothing). Returns the
+    /// polygon's point count.
+    fn gather(&mut self, points: &PointsMut<'_>, k: usize) -> usize {
+        let poly = self.polygons.members(k);
+        let (m, o) = (poly.len(), poly[0] as usize);
+        self.rel.resize(m, Vec2::zeros());
+        self.weights.resize(m, 0.0);
+        self.chords.resize(m, (Vec2::zeros(), Vec2::zeros()));
+        let (rel, weights) = (&mut self.rel[..m], &mut self.weights[..m]);
+        for ((r, w), &i) in rel.iter_mut().zip(weights.iter_mut()).zip(poly) {
+            (*r, *w) = (points.offset(o, i as usize), points.inv_mass(i as usize));
+        }
+        m
+    }
+
+    /// Polygon `k`'s compliance term and step scale, in a substep of `1 / h^2 = inv_dt2`:
+    /// PBD scales the step by the stiffness, XPBD and SHAKE add `alpha / h^2`.
+    fn factors(&self, k: usize, inv_dt2: f32) -> (f32, f32) {
+        match self.projection {
+            Projection::Pbd => (0.0, self.stiffness[k]),
+            Projection::Xpbd | Projection::Shake => (self.compliance[k] * inv_dt2, 1.0),
+        }
+    }
+}
+
 /// Shoelace area of a polygon over committed positions, relative to its first point.
 pub(crate) fn shoelace(poly: &[u32], s: &PointSlices<'_>) -> f32 {
     let o = s.position(poly[0] as usize);
@@ -408,15 +436,8 @@ impl Stage for AreaConstraints {
                 let at = near.partition_point(|h| h.point < i);
                 near.get(at).filter(|h| h.point == i).map(|h| h.normal)
             }));
-            let m = poly.len();
-            let o = poly[0] as usize;
-            self.rel.resize(m, Vec2::zeros());
-            self.weights.resize(m, 0.0);
-            self.chords.resize(m, (Vec2::zeros(), Vec2::zeros()));
-            for (q, &i) in poly.iter().enumerate() {
-                (self.rel[q], self.weights[q]) =
-                    (points.offset(o, i as usize), points.inv_mass(i as usize));
-            }
+            let m = self.gather(points, k);
+            let poly = self.polygons.members(k);
             let rel = &self.rel[..m];
             let mut twice = 0.0f32;
             for q in 0..m {
@@ -425,10 +446,7 @@ impl Stage for AreaConstraints {
             }
             let area = 0.5 * twice;
             let sign = if area < 0.0 { -1.0 } else { 1.0 };
-            let (alpha, scale) = match self.projection {
-                Projection::Pbd => (0.0, self.stiffness[k]),
-                Projection::Xpbd | Projection::Shake => (self.compliance[k] * ctx.inv_dt2, 1.0),
-            };
+            let (alpha, scale) = self.factors(k, ctx.inv_dt2);
             let rhs = sign * area - self.target[k] + alpha * self.lambda[k];
             // The way the points move: along the gradient for a deficit, against it for an
             // excess. A held point keeps no share into its surface.
@@ -523,22 +541,13 @@ impl Stage for AreaConstraints {
         let shake = self.projection == Projection::Shake;
         for j in 0..self.polygons.awake_count() {
             let k = self.polygons.awake(j);
+            // Every point relative to the first, then the area and, per point, the chord
+            // from its previous to its next neighbour, whose quarter turn is twice the
+            // gradient: at the current positions, and for SHAKE at the start of the substep.
+            let m = self.gather(points, k);
             let poly = self.polygons.members(k);
-            let m = poly.len();
-            // Every point relative to the first (small numbers, exact far from the origin),
-            // then the area and, per point, the chord from its previous to its next
-            // neighbour, whose quarter turn is twice the gradient: at the current positions,
-            // and for SHAKE at the start of the substep.
-            let o = poly[0] as usize;
-            // Scratch sized once: after the first substep these allocate nothing.
-            self.rel.resize(m, Vec2::zeros());
-            self.weights.resize(m, 0.0);
-            self.chords.resize(m, (Vec2::zeros(), Vec2::zeros()));
-            let (rel, chords) = (&mut self.rel[..m], &mut self.chords[..m]);
-            let weights = &mut self.weights[..m];
-            for ((r, w), &i) in rel.iter_mut().zip(weights.iter_mut()).zip(poly) {
-                (*r, *w) = (points.offset(o, i as usize), points.inv_mass(i as usize));
-            }
+            let (rel, chords) = (&self.rel[..m], &mut self.chords[..m]);
+            let weights = &self.weights[..m];
             // One pass for the area, the chords and the denominators: sum w |grad|^2 for
             // PBD and XPBD; sum w grad . grad0 for SHAKE, which falls back to the current
             // gradient when the two disagree (a violent substep).
@@ -573,10 +582,7 @@ impl Stage for AreaConstraints {
             let c = sign * area - self.target[k];
             let along_start = shake && mixed >= SHAKE_MIN_COS * square;
             let denom = if along_start { mixed } else { square };
-            let (alpha, scale) = match self.projection {
-                Projection::Pbd => (0.0, self.stiffness[k]),
-                Projection::Xpbd | Projection::Shake => (self.compliance[k] * ctx.inv_dt2, 1.0),
-            };
+            let (alpha, scale) = self.factors(k, ctx.inv_dt2);
             let d = denom + alpha;
             let usable = d.is_finite() && d > f32::MIN_POSITIVE;
             if !usable {
