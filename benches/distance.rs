@@ -115,20 +115,39 @@ fn seed_cloth(n: usize) -> seed::SeedWorld {
 
 /// The median time of `work` on a world's threads, as a world of `points` points steps:
 /// below [`PARALLEL_MIN_POINTS`] on the calling thread, which is where a world steps so
-/// few points; above, in `pool`, all 15 batches in one `install`, as a world steps inside
-/// its pool, after one run in an `install` of its own (in some runs the first `install`
-/// into a fresh pool ran a whole measurement with its second thread asleep).
+/// few points; above, in `pool`, all 15 batches in one `install` with the pool's other
+/// threads kept looking for work meanwhile ([`at_hand`]), as a world steps inside its pool.
 fn in_pool(
     pool: &rayon::ThreadPool,
     points: usize,
     inner: usize,
-    mut work: impl FnMut() + Send,
+    work: impl FnMut() + Send,
 ) -> Duration {
     if points < PARALLEL_MIN_POINTS {
         return median(15, inner, work);
     }
-    pool.install(&mut work);
-    pool.install(|| median(15, inner, work))
+    at_hand(pool, || median(15, inner, work))
+}
+
+/// Runs `work` in `pool` while its other threads look for work, taking each job a sweep
+/// hands out the moment it appears, as a world's step keeps them: a thread left to sleep
+/// between sweeps joins a 20 µs sweep too late, and whole measurements then ran at
+/// one-thread speed.
+fn at_hand<R: Send>(pool: &rayon::ThreadPool, work: impl FnOnce() -> R + Send) -> R {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let done = AtomicBool::new(false);
+    let helpers = pool.current_num_threads().saturating_sub(1) as u32;
+    pool.install(|| {
+        let (r, ()) = rayon::join(
+            || {
+                let r = work();
+                done.store(true, Ordering::Release);
+                r
+            },
+            || verlet::parallel::stay_at_hand(&done, helpers),
+        );
+        r
+    })
 }
 
 fn pool(threads: usize) -> rayon::ThreadPool {
@@ -162,7 +181,7 @@ fn benches(c: &mut Criterion) {
             if n * n < PARALLEL_MIN_POINTS {
                 b.iter(|| s2.sweep())
             } else {
-                two.install(|| b.iter(|| s2.sweep()))
+                at_hand(&two, || b.iter(|| s2.sweep()))
             }
         });
         let mut f = Sweeper::new(n, Solver::Coloured, 1, true);

@@ -569,7 +569,7 @@ fn flush<const FLUSH: bool>(v: f32) -> f32 {
 /// Below this many points per thread, integration stays on one thread: the fork and join
 /// would cost more than the work.
 #[cfg(feature = "parallel")]
-pub const PARALLEL_MIN_POINTS: usize = 32 * 1024;
+pub const PARALLEL_MIN_POINTS: usize = 8 * 1024;
 
 /// Runs `work` on `threads` contiguous parts of the slices (with the index of each part's
 /// first point, counting the slices' first as `at`), in parallel (rayon::join,

@@ -26,3 +26,35 @@ pub fn team(threads: u32, member: &(impl Fn(u32) + Sync)) {
         from(0, threads, member);
     }
 }
+
+/// Keeps `helpers` threads of the current rayon pool looking for work until `done`: each
+/// takes the jobs a step hands out (the halves of a split, the members of a [`team`]) the
+/// moment they appear, instead of sleeping between them and waiting to be woken. Run it
+/// beside the work with `rayon::join` and set `done` when the work ends. On the virtual
+/// machine of docs/PERFORMANCE.md, two-thread steps without helpers often ran at one-thread
+/// speed: a sleeping thread woke too late for a sweep of some microseconds. A helper that
+/// never starts, because the work ended first, returns at once.
+///
+/// ```
+/// use std::sync::atomic::{AtomicBool, Ordering};
+/// let done = AtomicBool::new(false);
+/// let (sum, ()) = rayon::join(
+///     || {
+///         let sum: u32 = (1..=10).sum();
+///         done.store(true, Ordering::Release);
+///         sum
+///     },
+///     || verlet_core::parallel::stay_at_hand(&done, 1),
+/// );
+/// assert_eq!(sum, 55);
+/// ```
+pub fn stay_at_hand(done: &std::sync::atomic::AtomicBool, helpers: u32) {
+    use std::sync::atomic::Ordering;
+    team(helpers, &|_| {
+        while !done.load(Ordering::Acquire) {
+            if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                std::hint::spin_loop();
+            }
+        }
+    });
+}

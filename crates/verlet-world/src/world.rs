@@ -28,9 +28,12 @@ pub const MIN_SUBSTEP: f32 = 1e-9;
 pub const MAX_THREADS: u32 = 256;
 /// Below this many points a world steps on the calling thread whatever its thread count:
 /// handing the step to the pool, and the data to another core's cache, costs more than a
-/// small scene's parallel parts can save (a 128 x 128 cloth, 16,384 points, steps faster on
-/// one thread; see `cargo bench --bench distance`).
-pub const PARALLEL_MIN_POINTS: usize = 32 * 1024;
+/// small scene's parallel parts can save. From here on integration is split too
+/// ([`integrate::PARALLEL_MIN_POINTS`] a thread), so the points stay in the cache of the
+/// thread that sweeps their links: a 128 x 128 cloth (16,384 points) steps at 1.16-1.71x on
+/// two threads, where with integration left on one thread it stepped at 0.69x
+/// (`cargo bench --bench scaling`).
+pub const PARALLEL_MIN_POINTS: usize = 16 * 1024;
 
 /// A world flushes positions and velocities below [`integrate::TINY`] to zero once in this
 /// many steps ([`integrate::commit_flush`]). Values decay into that range over many frames
@@ -1006,7 +1009,9 @@ impl World {
                     self.run_step(dt, h, threads);
                     done.store(true, std::sync::atomic::Ordering::Release);
                 };
-                rayon::join(step, || stay_at_hand(&done, threads - 1));
+                rayon::join(step, || {
+                    verlet_core::parallel::stay_at_hand(&done, threads - 1)
+                });
             });
             self.pool = Some(pool);
             return;
@@ -1437,24 +1442,6 @@ pub fn step_all(worlds: &mut [World], dt: f32) -> Result<(), WorldError> {
     #[cfg(not(feature = "parallel"))]
     worlds.iter_mut().for_each(|w| w.step_checked(dt));
     Ok(())
-}
-
-/// Keeps `helpers` threads of the world's pool looking for work until `done`: each takes the
-/// jobs the step's stages hand out (the halves of a split, the members of a team) the
-/// moment they appear, instead of sleeping between them and waiting to be woken. On the
-/// virtual machine of docs/PERFORMANCE.md, two-thread steps without helpers often ran at
-/// one-thread speed. A helper that never starts, because the step ended first, returns at
-/// once.
-#[cfg(feature = "parallel")]
-fn stay_at_hand(done: &std::sync::atomic::AtomicBool, helpers: u32) {
-    use std::sync::atomic::Ordering;
-    verlet_core::parallel::team(helpers, &|_| {
-        while !done.load(Ordering::Acquire) {
-            if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                std::hint::spin_loop();
-            }
-        }
-    });
 }
 
 /// The runs of awake points; `None` while no body sleeps, for all of them.
