@@ -19,6 +19,9 @@ pub(crate) struct Groups {
     /// While some points sleep: the groups whose points do not, in order
     /// ([`verlet_core::Stage::set_sleeping`]). `None` while every point is awake.
     awake: Option<Vec<u32>>,
+    /// Per group, whether its points are a run of consecutive indices in order, as a
+    /// scene's bodies are: such a group is read and written through slices.
+    run: Vec<bool>,
 }
 
 impl Default for Groups {
@@ -27,6 +30,7 @@ impl Default for Groups {
             indices: Vec::new(),
             start: vec![0],
             awake: None,
+            run: Vec::new(),
         }
     }
 }
@@ -63,6 +67,15 @@ impl Groups {
     #[inline]
     pub fn members(&self, k: usize) -> &[u32] {
         &self.indices[self.range(k)]
+    }
+
+    /// The points of group `k` as a range of indices, if they are consecutive and in order.
+    #[inline]
+    pub fn run(&self, k: usize) -> Option<Range<usize>> {
+        self.run[k].then(|| {
+            let first = self.indices[self.start[k] as usize] as usize;
+            first..first + self.range(k).len()
+        })
     }
 
     /// Appends the points of a new group after checking each against `point_count`: at
@@ -117,6 +130,8 @@ impl Groups {
     /// solved from the next substep on, until the world says its points sleep.
     pub fn close(&mut self, edits: &mut EditLog) -> usize {
         edits.couple(self.pending().iter().map(|&i| i as usize));
+        let pending = self.pending();
+        self.run.push(pending.windows(2).all(|p| p[1] == p[0] + 1));
         self.start.push(self.indices.len() as u32);
         let k = self.len() - 1;
         if let Some(awake) = &mut self.awake {
@@ -135,6 +150,7 @@ impl Groups {
         edits.couple(self.indices[cut..].iter().map(|&i| i as usize));
         self.indices.truncate(cut);
         self.start.truncate(len + 1);
+        self.run.truncate(len);
     }
 
     /// Records for the world that group `k`'s parameters changed.

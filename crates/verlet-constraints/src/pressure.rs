@@ -131,12 +131,8 @@ pub struct AreaConstraints {
     lambda: Vec<f32>,
     inv_dt2: f32,
     projection: Projection,
-    /// Scratch for one polygon's chords (current, start of substep), reused every call.
-    chords: Vec<(Vec2, Vec2)>,
-    /// Scratch for one polygon's points relative to its first, reused every call.
-    rel: Vec<Vec2>,
-    /// Scratch: the inverse mass of each point of the polygon being solved.
-    weights: Vec<f32>,
+    /// Scratch for the polygon being solved, reused every call.
+    ring: Ring,
     /// Scratch for settling: the surface each point of the polygon is held against.
     held: Vec<Option<Vec2>>,
     /// What the edits since the world last asked touched ([`Stage::take_edit`]).
@@ -294,19 +290,39 @@ impl AreaConstraints {
 
 impl AreaConstraints {
     /// Fills the scratch for polygon `k`: each point relative to the first (small numbers,
-    /// exact far from the origin) and its inverse mass, with the chords sized to match
-    /// (sized once: after the first substep this allocates nothing). Returns the
-    /// polygon's point count.
-    fn gather(&mut self, points: &PointsMut<'_>, k: usize) -> usize {
+    /// exact far from the origin) and its inverse mass. Returns the polygon's point count.
+    fn gather(&mut self, points: &mut PointsMut<'_>, k: usize) -> usize {
         let poly = self.polygons.members(k);
         let (m, o) = (poly.len(), poly[0] as usize);
-        self.rel.resize(m, Vec2::zeros());
-        self.weights.resize(m, 0.0);
-        self.chords.resize(m, (Vec2::zeros(), Vec2::zeros()));
-        let (rel, weights) = (&mut self.rel[..m], &mut self.weights[..m]);
-        for ((r, w), &i) in rel.iter_mut().zip(weights.iter_mut()).zip(poly) {
-            (*r, *w) = (points.offset(o, i as usize), points.inv_mass(i as usize));
+        let r = &mut self.ring;
+        r.resize(m);
+        let (x, y, weights) = (&mut r.x[1..=m], &mut r.y[1..=m], &mut r.w[..m]);
+        if let Some(run) = self.polygons.run(k) {
+            // The same offsets, read through slices with no bound to check.
+            let p = points.parts();
+            let (sx, sy) = (&p.start_x[run.clone()], &p.start_y[run.clone()]);
+            let (dx, dy, w) = (
+                &p.disp_x[run.clone()],
+                &p.disp_y[run.clone()],
+                &p.inv_mass[run],
+            );
+            // One array at a time, each loop a few vector instructions.
+            let offsets = |out: &mut [f32], s: &[f32], d: &[f32]| {
+                let (s0, d0) = (s[0], d[0]);
+                for ((o, &s), &d) in out.iter_mut().zip(s).zip(d) {
+                    *o = (s - s0) + (d - d0);
+                }
+            };
+            offsets(x, sx, dx);
+            offsets(y, sy, dy);
+            weights.copy_from_slice(w);
+        } else {
+            for (q, &i) in poly.iter().enumerate() {
+                let (rel, i) = (points.offset(o, i as usize), i as usize);
+                (x[q], y[q], weights[q]) = (rel.x, rel.y, points.inv_mass(i));
+            }
         }
+        r.close(m);
         m
     }
 
@@ -316,6 +332,95 @@ impl AreaConstraints {
         match self.projection {
             Projection::Pbd => (0.0, self.stiffness[k]),
             Projection::Xpbd | Projection::Shake => (self.compliance[k] * inv_dt2, 1.0),
+        }
+    }
+
+    /// One projection of polygon `k` along its area's gradient, at the start of the
+    /// substep's gradient for `SHAKE` where the two agree.
+    #[inline]
+    fn project<const SHAKE: bool>(&mut self, points: &mut PointsMut<'_>, k: usize, inv_dt2: f32) {
+        // Every point relative to the first, then the area and, per point, the chord from
+        // its previous to its next neighbour, whose quarter turn is twice the gradient.
+        let m = self.gather(points, k);
+        let (alpha, scale) = self.factors(k, inv_dt2);
+        let poly = self.polygons.members(k);
+        let r = &mut self.ring;
+        if SHAKE {
+            if let Some(run) = self.polygons.run(k) {
+                let p = points.parts();
+                let (sx, rx) = (&p.start_x[run.clone()], &p.resid_x[run.clone()]);
+                let (sy, ry) = (&p.start_y[run.clone()], &p.resid_y[run]);
+                start_chords(&mut r.start_x[..m], sx, rx);
+                start_chords(&mut r.start_y[..m], sy, ry);
+            } else {
+                for q in 0..m {
+                    let (before, after) = (
+                        if q == 0 { m - 1 } else { q - 1 },
+                        if q + 1 == m { 0 } else { q + 1 },
+                    );
+                    let start = points.start_offset(poly[before] as usize, poly[after] as usize);
+                    (r.start_x[q], r.start_y[q]) = (start.x, start.y);
+                }
+            }
+        }
+        let (x, y, weights) = (&r.x[..m + 2], &r.y[..m + 2], &r.w[..m]);
+        let (now_x, now_y) = (&mut r.now_x[..m], &mut r.now_y[..m]);
+        let (start_x, start_y) = (&r.start_x[..m], &r.start_y[..m]);
+        // One pass for the area, the chords and the denominators: sum w |grad|^2 for PBD
+        // and XPBD; sum w grad . grad0 for SHAKE, which falls back to the current gradient
+        // when the two disagree (a violent substep).
+        let (mut twice, mut square, mut mixed) = (0.0f32, 0.0f32, 0.0f32);
+        for q in 0..m {
+            twice += x[q + 1] * y[q + 2] - y[q + 1] * x[q + 2];
+            let now = Vec2::new(x[q + 2] - x[q], y[q + 2] - y[q]);
+            (now_x[q], now_y[q]) = (now.x, now.y);
+            let w = weights[q] * 0.25;
+            square += w * now.norm_squared();
+            if SHAKE {
+                mixed += w * now.dot(&Vec2::new(start_x[q], start_y[q]));
+            }
+        }
+        // `max` for the inverse masses, which are never NaN: `f32::max` handles NaN.
+        let heaviest = weights
+            .iter()
+            .fold(0.0f32, |h, &w| if w > h { w } else { h });
+        // Pressure acts on the enclosed area whatever the winding: a polygon turned inside
+        // out (negative area) is held at the target size, mirrored, instead of being pulled
+        // through zero.
+        let area = 0.5 * twice;
+        let sign = if area < 0.0 { -1.0 } else { 1.0 };
+        let c = sign * area - self.target[k];
+        let along_start = SHAKE && mixed >= SHAKE_MIN_COS * square;
+        let denom = if along_start { mixed } else { square };
+        let d = denom + alpha;
+        if !(d.is_finite() && d > f32::MIN_POSITIVE) {
+            return;
+        }
+        let (gx, gy) = if along_start {
+            (start_x, start_y)
+        } else {
+            (&*now_x, &*now_y)
+        };
+        let rhs = c + alpha * self.lambda[k];
+        let dl = scale * step(rhs, d, heaviest, || sign * 0.125 * curve(gx, gy, weights));
+        if !dl.is_finite() {
+            return;
+        }
+        self.lambda[k] += dl;
+        let share = |q: usize| weights[q] * dl * 0.5 * sign;
+        if let Some(run) = self.polygons.run(k) {
+            let p = points.parts();
+            let (dx, dy) = (&mut p.disp_x[run.clone()], &mut p.disp_y[run]);
+            for q in 0..m {
+                let s = share(q);
+                dx[q] += gy[q] * s;
+                dy[q] += -gx[q] * s;
+            }
+        } else {
+            for (q, &i) in poly.iter().enumerate() {
+                let s = share(q);
+                points.translate(i as usize, Vec2::new(gy[q] * s, -gx[q] * s));
+            }
         }
     }
 }
@@ -372,21 +477,71 @@ fn step(rhs: f32, d: f32, heaviest: f32, curve: impl FnOnce() -> f32) -> f32 {
 }
 
 /// Twice the shoelace of the points' weighted corrections before the update's factor of
-/// 1/2: `w_q` times a quarter turn of each chord, at the start of the substep when
-/// `along_start`, else now.
-fn curve(chords: &[(Vec2, Vec2)], weights: &[f32], along_start: bool) -> f32 {
-    let d = |q: usize| {
-        let (now, start) = chords[q];
-        let g = if along_start { start } else { now };
-        Vec2::new(g.y, -g.x) * weights[q]
-    };
-    let m = chords.len();
+/// 1/2: `w_q` times a quarter turn of each point's chord `(gx[q], gy[q])`.
+fn curve(gx: &[f32], gy: &[f32], weights: &[f32]) -> f32 {
+    let d = |q: usize| Vec2::new(gy[q], -gx[q]) * weights[q];
+    let m = weights.len();
     (0..m)
         .map(|q| {
             let (a, b) = (d(q), d(if q + 1 == m { 0 } else { q + 1 }));
             a.x * b.y - a.y * b.x
         })
         .sum()
+}
+
+/// One coordinate of each point's chord at the start of the substep, from its previous
+/// neighbour to its next, for a polygon over a run of indices whose start coordinates and
+/// their residuals are `s` and `r`: as [`PointsMut::start_offset`] forms it.
+fn start_chords(out: &mut [f32], s: &[f32], r: &[f32]) {
+    let m = out.len();
+    let at = |a: usize, b: usize| (s[a] - s[b]) + (r[a] - r[b]);
+    out[0] = at(1, m - 1);
+    for ((o, s), r) in out[1..m - 1].iter_mut().zip(s.windows(3)).zip(r.windows(3)) {
+        *o = (s[2] - s[0]) + (r[2] - r[0]);
+    }
+    out[m - 1] = at(0, m - 2);
+}
+
+/// The scratch of the polygon being solved, in flat arrays, sized once (after the first
+/// substep it allocates nothing).
+#[derive(Debug, Clone, Default)]
+struct Ring {
+    /// Point `q` relative to the polygon's first point is `(x[q + 1], y[q + 1])`; `x[0]`
+    /// repeats the last point and `x[m + 1]` the first, so that point `q`'s neighbours are
+    /// at `q` and `q + 2` without a wrap to test.
+    x: Vec<f32>,
+    y: Vec<f32>,
+    /// Each point's inverse mass.
+    w: Vec<f32>,
+    /// Each point's chord from its previous neighbour to its next, whose quarter turn is
+    /// twice the area's gradient there: now, and for SHAKE at the start of the substep.
+    now_x: Vec<f32>,
+    now_y: Vec<f32>,
+    start_x: Vec<f32>,
+    start_y: Vec<f32>,
+}
+
+impl Ring {
+    /// Sizes the arrays for a polygon of `m` points.
+    fn resize(&mut self, m: usize) {
+        self.x.resize(m + 2, 0.0);
+        self.y.resize(m + 2, 0.0);
+        for v in [
+            &mut self.w,
+            &mut self.now_x,
+            &mut self.now_y,
+            &mut self.start_x,
+            &mut self.start_y,
+        ] {
+            v.resize(m, 0.0);
+        }
+    }
+
+    /// Copies the last of the `m` points before the first and the first after the last.
+    fn close(&mut self, m: usize) {
+        (self.x[0], self.y[0]) = (self.x[m], self.y[m]);
+        (self.x[m + 1], self.y[m + 1]) = (self.x[1], self.y[1]);
+    }
 }
 
 impl Stage for AreaConstraints {
@@ -437,35 +592,33 @@ impl Stage for AreaConstraints {
                 near.get(at).filter(|h| h.point == i).map(|h| h.normal)
             }));
             let m = self.gather(points, k);
+            let (alpha, scale) = self.factors(k, ctx.inv_dt2);
             let poly = self.polygons.members(k);
-            let rel = &self.rel[..m];
+            let r = &mut self.ring;
+            let (x, y, weights) = (&r.x[..m + 2], &r.y[..m + 2], &r.w[..m]);
             let mut twice = 0.0f32;
             for q in 0..m {
-                let (cur, next) = (rel[q], rel[if q + 1 == m { 0 } else { q + 1 }]);
-                twice += cur.x * next.y - cur.y * next.x;
+                twice += x[q + 1] * y[q + 2] - y[q + 1] * x[q + 2];
             }
             let area = 0.5 * twice;
             let sign = if area < 0.0 { -1.0 } else { 1.0 };
-            let (alpha, scale) = self.factors(k, ctx.inv_dt2);
             let rhs = sign * area - self.target[k] + alpha * self.lambda[k];
             // The way the points move: along the gradient for a deficit, against it for an
             // excess. A held point keeps no share into its surface.
             let way = if rhs < 0.0 { 1.0 } else { -1.0 };
+            let (gx, gy) = (&mut r.now_x[..m], &mut r.now_y[..m]);
+            let held = &self.held[..m];
             let mut square = 0.0f32;
             for q in 0..m {
-                let (before, after) = (
-                    rel[if q == 0 { m - 1 } else { q - 1 }],
-                    rel[if q + 1 == m { 0 } else { q + 1 }],
-                );
-                let chord = after - before;
+                let chord = Vec2::new(x[q + 2] - x[q], y[q + 2] - y[q]);
                 let mut g = Vec2::new(chord.y, -chord.x) * (0.5 * sign);
-                if let Some(n) = self.held[q]
+                if let Some(n) = held[q]
                     && way * g.dot(&n) < 0.0
                 {
                     g -= n * g.dot(&n);
                 }
-                self.chords[q].0 = g;
-                square += self.weights[q] * g.norm_squared();
+                (gx[q], gy[q]) = (g.x, g.y);
+                square += weights[q] * g.norm_squared();
             }
             let d = square + alpha;
             if !(d.is_finite() && d > f32::MIN_POSITIVE) {
@@ -476,8 +629,9 @@ impl Stage for AreaConstraints {
                 continue;
             }
             self.lambda[k] += dl;
-            for ((&i, &(g, _)), &w) in poly.iter().zip(&self.chords[..m]).zip(&self.weights[..m]) {
-                points.translate(i as usize, g * (w * dl));
+            for (q, &i) in poly.iter().enumerate() {
+                let g = Vec2::new(gx[q], gy[q]);
+                points.translate(i as usize, g * (weights[q] * dl));
             }
         }
     }
@@ -541,68 +695,10 @@ impl Stage for AreaConstraints {
         let shake = self.projection == Projection::Shake;
         for j in 0..self.polygons.awake_count() {
             let k = self.polygons.awake(j);
-            // Every point relative to the first, then the area and, per point, the chord
-            // from its previous to its next neighbour, whose quarter turn is twice the
-            // gradient: at the current positions, and for SHAKE at the start of the substep.
-            let m = self.gather(points, k);
-            let poly = self.polygons.members(k);
-            let (rel, chords) = (&self.rel[..m], &mut self.chords[..m]);
-            let weights = &self.weights[..m];
-            // One pass for the area, the chords and the denominators: sum w |grad|^2 for
-            // PBD and XPBD; sum w grad . grad0 for SHAKE, which falls back to the current
-            // gradient when the two disagree (a violent substep).
-            let (mut twice, mut square, mut mixed) = (0.0f32, 0.0f32, 0.0f32);
-            let mut heaviest = 0.0f32;
-            let mut prev = rel[m - 1];
-            for q in 0..m {
-                let (cur, next) = (rel[q], rel[if q + 1 == m { 0 } else { q + 1 }]);
-                twice += cur.x * next.y - cur.y * next.x;
-                let now = next - prev;
-                let start = if shake {
-                    let (before, after) = (
-                        if q == 0 { m - 1 } else { q - 1 },
-                        if q + 1 == m { 0 } else { q + 1 },
-                    );
-                    points.start_offset(poly[before] as usize, poly[after] as usize)
-                } else {
-                    now
-                };
-                chords[q] = (now, start);
-                let w = weights[q];
-                square += w * 0.25 * now.norm_squared();
-                mixed += w * 0.25 * now.dot(&start);
-                heaviest = heaviest.max(w);
-                prev = cur;
-            }
-            // Pressure acts on the enclosed area whatever the winding: a polygon turned
-            // inside out (negative area) is held at the target size, mirrored, instead of
-            // being pulled through zero.
-            let area = 0.5 * twice;
-            let sign = if area < 0.0 { -1.0 } else { 1.0 };
-            let c = sign * area - self.target[k];
-            let along_start = shake && mixed >= SHAKE_MIN_COS * square;
-            let denom = if along_start { mixed } else { square };
-            let (alpha, scale) = self.factors(k, ctx.inv_dt2);
-            let d = denom + alpha;
-            let usable = d.is_finite() && d > f32::MIN_POSITIVE;
-            if !usable {
-                continue;
-            }
-            let rhs = c + alpha * self.lambda[k];
-            let dl = scale
-                * step(rhs, d, heaviest, || {
-                    let curve = curve(&self.chords[..m], &self.weights[..m], along_start);
-                    sign * 0.125 * curve
-                });
-            if !dl.is_finite() {
-                continue;
-            }
-            self.lambda[k] += dl;
-            let weights = &self.weights[..m];
-            for (q, &(now, start)) in self.chords[..m].iter().enumerate() {
-                let g = if along_start { start } else { now };
-                let s = weights[q] * dl * 0.5 * sign;
-                points.translate(poly[q] as usize, Vec2::new(g.y * s, -g.x * s));
+            if shake {
+                self.project::<true>(points, k, ctx.inv_dt2);
+            } else {
+                self.project::<false>(points, k, ctx.inv_dt2);
             }
         }
     }
@@ -717,5 +813,66 @@ mod tests {
         }
         let after: Vec<Vec2> = (0..5).map(|i| view.position(i)).collect();
         assert!((area_of(&after) / (a0 as f64 * 1.001) - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_polygon_over_a_run_of_indices_gets_the_bits_of_one_over_scattered_indices() {
+        // The same heptagon, its points stored in order (a run, read through slices) and
+        // shuffled among others (read point by point): every projection moves each corner
+        // by the same bits, through a settle-free solve of several iterations, the second
+        // pass of the step included (the target is far off).
+        let corners = [
+            (0.0, 0.0),
+            (1.2, -0.1),
+            (1.9, 0.5),
+            (1.5, 0.9),
+            (0.8, 1.6),
+            (0.4, 1.4),
+            (-0.3, 0.6),
+        ];
+        let masses = [1.0, 2.0, 0.5, 1.0, 3.0, 1.5, 0.0];
+        let order = [5, 2, 6, 0, 3, 1, 4]; // where corner q is stored in the shuffled set
+        for projection in [Projection::Pbd, Projection::Xpbd, Projection::Shake] {
+            let run = |shuffled: bool| {
+                let mut points = Points::new();
+                let slots = if shuffled {
+                    order.len() + 2
+                } else {
+                    order.len()
+                };
+                let at = |q: usize| if shuffled { order[q] + 1 } else { q };
+                let corner = |i: usize| (0..7).find(|&q| at(q) == i);
+                for i in 0..slots {
+                    let p = match corner(i) {
+                        Some(q) if masses[q] > 0.0 => {
+                            Point::new(Vec2::new(corners[q].0, corners[q].1)).with_mass(masses[q])
+                        }
+                        Some(q) => Point::new(Vec2::new(corners[q].0, corners[q].1)).pinned(),
+                        None => Point::new(Vec2::new(9.0, 9.0)),
+                    };
+                    points.add(p).unwrap();
+                }
+                let mut areas = AreaConstraints::new(projection);
+                let target = Area::incompressible()
+                    .with_target(4.0)
+                    .with_compliance(1e-4);
+                areas.add(&points, (0..7).map(at), target).unwrap();
+                assert_eq!(areas.polygons.run(0).is_some(), !shuffled);
+                let ctx = StepContext::new(0.01, 1, 4, Vec2::zeros());
+                let mut view = PointsMut::from_slices(points.slices_mut());
+                for q in 0..7 {
+                    view.translate(at(q), Vec2::new(0.01 * q as f32, -0.02));
+                }
+                areas.begin_substep(&mut view, &ctx);
+                for _ in 0..4 {
+                    areas.solve(&mut view, &ctx);
+                }
+                let moved: Vec<[u32; 2]> = (0..7)
+                    .map(|q| view.displacement(at(q)).map(f32::to_bits).into())
+                    .collect();
+                (moved, areas.lambda[0].to_bits())
+            };
+            assert_eq!(run(false), run(true), "{projection:?}");
+        }
     }
 }
