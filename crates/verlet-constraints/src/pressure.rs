@@ -585,12 +585,21 @@ impl Stage for AreaConstraints {
             if !near.iter().any(|h| member(&h)) {
                 continue;
             }
-            // Each member's surface: the first normal it is held along.
+            // Each member's surface: the first normal it is held along. Over a run in
+            // order, in one walk of the held points (sorted by point, as `near` is); else
+            // by a search for each member.
             self.held.clear();
-            self.held.extend(poly.iter().map(|&i| {
-                let at = near.partition_point(|h| h.point < i);
-                near.get(at).filter(|h| h.point == i).map(|h| h.normal)
-            }));
+            if self.polygons.run(k).is_some() {
+                self.held.resize(poly.len(), None);
+                for h in near {
+                    self.held[(h.point - lo) as usize].get_or_insert(h.normal);
+                }
+            } else {
+                self.held.extend(poly.iter().map(|&i| {
+                    let at = near.partition_point(|h| h.point < i);
+                    near.get(at).filter(|h| h.point == i).map(|h| h.normal)
+                }));
+            }
             let m = self.gather(points, k);
             let (alpha, scale) = self.factors(k, ctx.inv_dt2);
             let poly = self.polygons.members(k);
