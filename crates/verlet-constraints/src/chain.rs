@@ -327,12 +327,23 @@ pub(crate) fn layout(a: &[u32], b: &[u32]) -> TreeLayout {
         .filter(|&t| out.path[t as usize])
         .collect();
     chains.sort_by_key(|&t| std::cmp::Reverse(out.tree_links(t as usize).len()));
+    let lanes = |group: &[u32]| {
+        let mut lanes = [u32::MAX; CHAIN_LANES];
+        lanes[..group.len()].copy_from_slice(group);
+        lanes
+    };
     out.chain_groups = chains
         .chunks(CHAIN_LANES)
-        .map(|group| {
-            let mut lanes = [u32::MAX; CHAIN_LANES];
-            lanes[..group.len()].copy_from_slice(group);
-            lanes
+        .flat_map(|group| {
+            // Two chains or fewer go alone: copying them into rows and back, and carrying
+            // the empty lanes, costs more than stepping the two side by side saves.
+            let alone = group.len() <= 2;
+            let (lone, shared) = if alone {
+                (group, &[][..])
+            } else {
+                (&[][..], group)
+            };
+            (lone.chunks(1).chain(Some(shared).filter(|g| !g.is_empty()))).map(lanes)
         })
         .collect();
     out
