@@ -522,8 +522,13 @@ struct Ring {
 }
 
 impl Ring {
-    /// Sizes the arrays for a polygon of `m` points.
+    /// Makes room for a polygon of `m` points (the arrays only grow; a polygon uses the
+    /// front of each).
+    #[inline]
     fn resize(&mut self, m: usize) {
+        if self.w.len() >= m {
+            return;
+        }
         self.x.resize(m + 2, 0.0);
         self.y.resize(m + 2, 0.0);
         for v in [
