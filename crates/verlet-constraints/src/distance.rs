@@ -202,6 +202,10 @@ pub struct DistanceConstraints {
     /// The multipliers a snapshot restored, which [`force`](Self::force) reports until the
     /// next substep finds its own (the solver's layouts are built at the first substep).
     restored: Option<Vec<f32>>,
+    /// A mesh's free block only: where each of its connected parts starts among its links
+    /// (and the end), each part's links in insertion order; empty for one part or unknown.
+    /// The parts share no point, so an insertion-order sweep may take them side by side.
+    parts: Vec<u32>,
 }
 
 /// The solver a set runs: what [`Solver::Auto`] resolves to, or the one asked for.
@@ -785,59 +789,135 @@ pub(crate) const SHAKE_MIN_COS: f32 = 0.9;
 const DIRECT_SHAKE_MIN_COS: f32 = 0.5;
 
 impl DistanceConstraints {
-    /// One Gauss-Seidel sweep in insertion order, for one projection.
+    /// One Gauss-Seidel sweep in insertion order, for one projection. A set in parts that
+    /// share no point (a mesh's free blobs) is swept [`PART_LANES`] parts side by side, a
+    /// link of each in turn: each part's projections wait on one another, the parts' do not,
+    /// so their chains of dependent projections overlap. Each part's links go in the order
+    /// they would alone, so the bits are those of one sweep through the whole set.
     fn sweep<const MODE: u8, const BACK: bool>(
         &mut self,
         points: &mut PointsMut<'_>,
         inv_dt2: f32,
     ) {
         let p = points.parts();
-        let (sx, sy, w) = (p.start_x, p.start_y, p.inv_mass);
-        let (dx, dy) = (p.disp_x, p.disp_y);
         let n = self.a.len();
-        let (a, b, rest) = (&self.a[..n], &self.b[..n], &self.rest[..n]);
-        let lambda = &mut self.lambda[..n];
-        let (stiffness, compliance) = (&self.stiffness[..n], &self.compliance[..n]);
-        let grad0 = if MODE == SHAKE {
-            &self.grad0[..n]
-        } else {
-            &[][..]
-        };
-        // The `b` end of the previous constraint and its displacement, kept in registers:
-        // along a chain it is this constraint's `a` end, and reading it back from memory
-        // would put a store-to-load round trip on the chain of dependent projections.
-        let mut last = (usize::MAX, 0.0f32, 0.0f32);
-        for step in 0..n {
-            let k = if BACK { n - 1 - step } else { step };
-            let (i, j) = (a[k] as usize, b[k] as usize);
-            let (dxi, dyi) = if !BACK && i == last.0 {
-                (last.1, last.2)
+        let mut s = InOrder {
+            sx: p.start_x,
+            sy: p.start_y,
+            w: p.inv_mass,
+            dx: p.disp_x,
+            dy: p.disp_y,
+            a: &self.a[..n],
+            b: &self.b[..n],
+            rest: &self.rest[..n],
+            stiffness: &self.stiffness[..n],
+            compliance: &self.compliance[..n],
+            lambda: &mut self.lambda[..n],
+            grad0: if MODE == SHAKE {
+                &self.grad0[..n]
             } else {
-                (dx[i], dy[i])
-            };
-            let ex = (sx[j] - sx[i]) + (dx[j] - dxi);
-            let ey = (sy[j] - sy[i]) + (dy[j] - dyi);
-            let g = if MODE == SHAKE { grad0[k] } else { [0.0; 2] };
-            let (dl, cx, cy) = project::<MODE, false, false>(
-                ex,
-                ey,
-                w[i],
-                w[j],
-                rest[k],
-                compliance[k],
-                stiffness[k],
-                lambda[k],
-                g,
-                inv_dt2,
-            );
-            lambda[k] += dl;
-            dx[i] = dxi - w[i] * cx;
-            dy[i] = dyi - w[i] * cy;
-            let (dxj, dyj) = (dx[j] + w[j] * cx, dy[j] + w[j] * cy);
-            dx[j] = dxj;
-            dy[j] = dyj;
-            last = (j, dxj, dyj);
+                &[][..]
+            },
+            inv_dt2,
+        };
+        let order = |from: u32, to: u32, step: usize| {
+            if BACK {
+                to as usize - 1 - step
+            } else {
+                from as usize + step
+            }
+        };
+        if self.parts.len() < 3 {
+            let mut last = NO_LINK;
+            for step in 0..n {
+                s.link::<MODE, BACK>(order(0, n as u32, step), &mut last);
+            }
+            return;
         }
+        let parts = &self.parts;
+        let mut first = 0;
+        while first + 1 < parts.len() {
+            let lanes = (parts.len() - 1 - first).min(PART_LANES);
+            let mut ends = [(0u32, 0u32); PART_LANES];
+            for (l, end) in ends.iter_mut().enumerate().take(lanes) {
+                *end = (parts[first + l], parts[first + l + 1]);
+            }
+            let longest = ends.iter().map(|&(from, to)| to - from).max().unwrap_or(0);
+            let mut last = [NO_LINK; PART_LANES];
+            for step in 0..longest as usize {
+                for (&(from, to), last) in ends.iter().zip(&mut last) {
+                    if step < (to - from) as usize {
+                        s.link::<MODE, BACK>(order(from, to, step), last);
+                    }
+                }
+            }
+            first += lanes;
+        }
+    }
+}
+
+/// How many parts of a set [`DistanceConstraints::sweep`] takes side by side.
+const PART_LANES: usize = 4;
+
+/// No link before: the first of a sweep, or of a part.
+const NO_LINK: (usize, f32, f32) = (usize::MAX, 0.0, 0.0);
+
+/// The arrays an insertion-order sweep reads and writes.
+struct InOrder<'a> {
+    sx: &'a [f32],
+    sy: &'a [f32],
+    w: &'a [f32],
+    dx: &'a mut [f32],
+    dy: &'a mut [f32],
+    a: &'a [u32],
+    b: &'a [u32],
+    rest: &'a [f32],
+    stiffness: &'a [f32],
+    compliance: &'a [f32],
+    lambda: &'a mut [f32],
+    grad0: &'a [[f32; 2]],
+    inv_dt2: f32,
+}
+
+impl InOrder<'_> {
+    /// Projects link `k` and moves its ends. `last` is the `b` end of the link projected
+    /// before it in the same chain of dependent projections, and its displacement, kept in
+    /// registers: along a chain it is this link's `a` end, and reading it back from memory
+    /// would put a store-to-load round trip on the chain.
+    #[inline(always)]
+    fn link<const MODE: u8, const BACK: bool>(&mut self, k: usize, last: &mut (usize, f32, f32)) {
+        let (i, j) = (self.a[k] as usize, self.b[k] as usize);
+        let (dxi, dyi) = if !BACK && i == last.0 {
+            (last.1, last.2)
+        } else {
+            (self.dx[i], self.dy[i])
+        };
+        let ex = (self.sx[j] - self.sx[i]) + (self.dx[j] - dxi);
+        let ey = (self.sy[j] - self.sy[i]) + (self.dy[j] - dyi);
+        let g = if MODE == SHAKE {
+            self.grad0[k]
+        } else {
+            [0.0; 2]
+        };
+        let (dl, cx, cy) = project::<MODE, false, false>(
+            ex,
+            ey,
+            self.w[i],
+            self.w[j],
+            self.rest[k],
+            self.compliance[k],
+            self.stiffness[k],
+            self.lambda[k],
+            g,
+            self.inv_dt2,
+        );
+        self.lambda[k] += dl;
+        self.dx[i] = dxi - self.w[i] * cx;
+        self.dy[i] = dyi - self.w[i] * cy;
+        let (dxj, dyj) = (self.dx[j] + self.w[j] * cx, self.dy[j] + self.w[j] * cy);
+        self.dx[j] = dxj;
+        self.dy[j] = dyj;
+        *last = (j, dxj, dyj);
     }
 }
 
@@ -910,12 +990,17 @@ impl DistanceConstraints {
             pins: PinKey::of(&nodes, points),
             nodes,
         };
+        let mut free = Vec::new();
         for (k, &block) in blocks.iter().enumerate() {
             let (a, b) = (self.a[k], self.b[k]);
             let (part, tag) = match block {
                 Block::Forest => (&mut mesh.forest, 0),
                 Block::Loop => (&mut mesh.others, 1),
-                Block::Free => (&mut mesh.free, 2),
+                Block::Free => {
+                    free.push(k as u32);
+                    mesh.place.push(u32::MAX); // placed below
+                    continue;
+                }
             };
             mesh.place.push(part.len() as u32 | tag << BLOCK_SHIFT);
             if block == Block::Forest {
@@ -925,8 +1010,70 @@ impl DistanceConstraints {
             }
             part.push(a, b, self.rest[k], self.stiffness[k], self.compliance[k]);
         }
+        // The free links part by part, each part's in insertion order: the parts share no
+        // point, so the sweep's bits are those of insertion order.
+        let (order, parts) = connected_parts(&free, &self.a, &self.b, points.len());
+        for &k in &order {
+            let k = k as usize;
+            mesh.place[k] = mesh.free.len() as u32 | 2 << BLOCK_SHIFT;
+            let (a, b) = (self.a[k], self.b[k]);
+            mesh.free
+                .push(a, b, self.rest[k], self.stiffness[k], self.compliance[k]);
+        }
+        if parts.len() > 2 {
+            mesh.free.parts = parts;
+        }
         mesh
     }
+}
+
+/// The links `links` (indices into `a` and `b`, in insertion order) grouped by connected
+/// part, the parts in the order of their first link and each part's links in insertion
+/// order, and where each part starts among them (and the end). Allocates: run after a
+/// structural edit only.
+fn connected_parts(links: &[u32], a: &[u32], b: &[u32], points: usize) -> (Vec<u32>, Vec<u32>) {
+    // Union-find over the points, by the smaller root, with path halving.
+    let mut root: Vec<u32> = (0..points as u32).collect();
+    let find = |root: &mut Vec<u32>, mut i: u32| {
+        while root[i as usize] != i {
+            let up = root[root[i as usize] as usize];
+            root[i as usize] = up;
+            i = up;
+        }
+        i
+    };
+    for &k in links {
+        let (ra, rb) = (
+            find(&mut root, a[k as usize]),
+            find(&mut root, b[k as usize]),
+        );
+        root[ra.max(rb) as usize] = ra.min(rb);
+    }
+    // Each part numbered by its first link, then the links counted into place.
+    let mut part_of = vec![u32::MAX; points];
+    let mut label = Vec::with_capacity(links.len());
+    let mut sizes: Vec<u32> = Vec::new();
+    for &k in links {
+        let r = find(&mut root, a[k as usize]) as usize;
+        if part_of[r] == u32::MAX {
+            part_of[r] = sizes.len() as u32;
+            sizes.push(0);
+        }
+        label.push(part_of[r]);
+        sizes[part_of[r] as usize] += 1;
+    }
+    let mut starts = Vec::with_capacity(sizes.len() + 1);
+    starts.push(0u32);
+    for &n in &sizes {
+        starts.push(starts.last().expect("starts holds 0") + n);
+    }
+    let mut next = starts.clone();
+    let mut order = vec![0u32; links.len()];
+    for (&k, &p) in links.iter().zip(&label) {
+        order[next[p as usize] as usize] = k;
+        next[p as usize] += 1;
+    }
+    (order, starts)
 }
 
 /// The most Newton steps the direct solver takes on one tree per solver iteration.
@@ -2060,6 +2207,81 @@ mod eliminate_tests {
         for k in 0..together.len() {
             let stretch = together.length(&one, k).unwrap() - together.rest_length(k).unwrap();
             assert!(stretch.abs() < 1e-4, "link {k}: {stretch} m");
+        }
+    }
+
+    #[test]
+    fn free_parts_swept_side_by_side_give_the_bits_of_insertion_order() {
+        // Six free rings of 3 to 11 links (more parts than one group of lanes), their
+        // links added in turn, one of each ring at a time, so that the mesh's free block
+        // reorders them part by part: at one iteration (a forward and a back sweep, the
+        // rings closing loops) and at two, under gravity with the points started apart
+        // from rest, the mesh solver gives the bits of one insertion-order sweep.
+        let sizes = [5usize, 11, 3, 8, 6, 4];
+        let mut points = Points::new();
+        let mut rings = Vec::new();
+        for (r, &n) in sizes.iter().enumerate() {
+            let first = points.len();
+            for q in 0..n {
+                let t = q as f32 / n as f32 * std::f32::consts::TAU;
+                let at = Vec2::new(3.0 * r as f32 + t.cos(), (1.3 * t).sin());
+                points
+                    .add(Point::new(at).with_mass(0.5 + q as f32 * 0.1))
+                    .unwrap();
+            }
+            rings.push(
+                (0..n)
+                    .map(move |q| (first + q, first + (q + 1) % n))
+                    .collect::<Vec<_>>(),
+            );
+        }
+        let longest = sizes.iter().copied().max().unwrap();
+        let mut links = Vec::new();
+        for q in 0..longest {
+            for ring in &rings {
+                if let Some(&(a, b)) = ring.get(q) {
+                    links.push((a, b, Link::rigid().with_rest(0.8)));
+                }
+            }
+        }
+        for projection in [Projection::Pbd, Projection::Xpbd, Projection::Shake] {
+            for iterations in [1, 2] {
+                let run = |solver: Solver| {
+                    let mut set = DistanceConstraints::new(projection);
+                    set.set_solver(solver).unwrap();
+                    set.add_all(&points, links.iter().copied()).unwrap();
+                    let mut p = points.clone();
+                    let (h, g) = (1.0 / 240.0, Vec2::new(0.0, -9.81));
+                    let ctx = StepContext::new(h, 1, iterations, g);
+                    for step in 0..40 {
+                        integrate::predict(
+                            &mut p,
+                            h,
+                            if step == 0 { 0.0 } else { h },
+                            g,
+                            Damping::NONE,
+                        );
+                        let mut view = PointsMut::from_slices(p.slices_mut());
+                        set.begin_substep(&mut view, &ctx);
+                        for k in 0..iterations {
+                            set.solve(&mut view, &ctx.at(0, k));
+                        }
+                        integrate::commit(&mut p, h);
+                    }
+                    let parts = set.mesh.as_ref().map_or(0, |m| m.free.parts.len());
+                    let bits: Vec<u32> = (0..p.len())
+                        .flat_map(|i| {
+                            let x = p.position(i).unwrap();
+                            [x.x.to_bits(), x.y.to_bits()]
+                        })
+                        .collect();
+                    (bits, parts)
+                };
+                let (mesh, parts) = run(Solver::Mesh);
+                assert_eq!(parts, sizes.len() + 1, "the free block knows its parts");
+                let (in_order, _) = run(Solver::GaussSeidel);
+                assert!(mesh == in_order, "{projection:?}, {iterations} iterations");
+            }
         }
     }
 

@@ -21,7 +21,10 @@
 //!
 //! A part of the set that holds no pin (a free blob, a block sliding on the ground) has
 //! no load to carry to a pin, and is solved in insertion order as
-//! [`Solver::GaussSeidel`](crate::Solver::GaussSeidel) solves it. Both other treatments were
+//! [`Solver::GaussSeidel`](crate::Solver::GaussSeidel) solves it; several such parts (a
+//! scene's blobs) are swept four side by side, a link of each in turn, which overlaps their
+//! chains of dependent projections and, as they share no point, gives the same bits (the
+//! demo's two blobs: 38-39 µs a step against 42-43). Both other treatments were
 //! measured on such parts and rejected: a forest grown from its first point keeps a blob
 //! resting on the ground rolling at 2 cm/s after 4 s, its one loop-closing link corrected
 //! apart from the rest
