@@ -332,20 +332,16 @@ pub(crate) fn layout(a: &[u32], b: &[u32]) -> TreeLayout {
         lanes[..group.len()].copy_from_slice(group);
         lanes
     };
-    out.chain_groups = chains
-        .chunks(CHAIN_LANES)
-        .flat_map(|group| {
-            // Two chains or fewer go alone: copying them into rows and back, and carrying
-            // the empty lanes, costs more than stepping the two side by side saves.
-            let alone = group.len() <= 2;
-            let (lone, shared) = if alone {
-                (group, &[][..])
-            } else {
-                (&[][..], group)
-            };
-            (lone.chunks(1).chain(Some(shared).filter(|g| !g.is_empty()))).map(lanes)
-        })
-        .collect();
+    out.chain_groups.clear();
+    for group in chains.chunks(CHAIN_LANES) {
+        // Two chains or fewer go alone: copying them into rows and back, and carrying the
+        // empty lanes, costs more than stepping the two side by side saves.
+        if group.len() <= 2 {
+            out.chain_groups.extend(group.iter().map(|&t| lanes(&[t])));
+        } else {
+            out.chain_groups.push(lanes(group));
+        }
+    }
     out
 }
 

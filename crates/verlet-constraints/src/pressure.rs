@@ -335,8 +335,8 @@ impl AreaConstraints {
         }
     }
 
-    /// One projection of polygon `k` along its area's gradient, at the start of the
-    /// substep's gradient for `SHAKE` where the two agree.
+    /// One projection of polygon `k` along its area's gradient (for `SHAKE`, along the
+    /// gradient at the start of the substep where it agrees with the current one).
     #[inline]
     fn project<const SHAKE: bool>(&mut self, points: &mut PointsMut<'_>, k: usize, inv_dt2: f32) {
         // Every point relative to the first, then the area and, per point, the chord from
@@ -380,7 +380,8 @@ impl AreaConstraints {
                 mixed += w * now.dot(&Vec2::new(start_x[q], start_y[q]));
             }
         }
-        // `max` for the inverse masses, which are never NaN: `f32::max` handles NaN.
+        // The largest inverse mass by a plain comparison: the masses are never NaN, and
+        // `f32::max`'s care for NaN made this a longer chain of instructions.
         let heaviest = weights
             .iter()
             .fold(0.0f32, |h, &w| if w > h { w } else { h });
