@@ -568,9 +568,13 @@ impl Stage for AreaConstraints {
             let poly = self.polygons.members(k);
             // The held points between the polygon's lowest and highest index, found by one
             // search: none for most polygons, which cost no more than this.
-            let (lo, hi) = poly
-                .iter()
-                .fold((u32::MAX, 0), |(lo, hi), &i| (lo.min(i), hi.max(i)));
+            let in_order = self.polygons.run(k);
+            let (lo, hi) = match &in_order {
+                Some(run) => (run.start as u32, run.end as u32 - 1),
+                None => poly
+                    .iter()
+                    .fold((u32::MAX, 0), |(lo, hi), &i| (lo.min(i), hi.max(i))),
+            };
             let first = held.partition_point(|h| h.point < lo);
             let near = &held[first..first + held[first..].partition_point(|h| h.point <= hi)];
             if near.is_empty() {
@@ -595,7 +599,7 @@ impl Stage for AreaConstraints {
             // order, in one walk of the held points (sorted by point, as `near` is); else
             // by a search for each member.
             self.held.clear();
-            if self.polygons.run(k).is_some() {
+            if in_order.is_some() {
                 self.held.resize(poly.len(), None);
                 for h in near {
                     self.held[(h.point - lo) as usize].get_or_insert(h.normal);
@@ -644,9 +648,19 @@ impl Stage for AreaConstraints {
                 continue;
             }
             self.lambda[k] += dl;
-            for (q, &i) in poly.iter().enumerate() {
-                let g = Vec2::new(gx[q], gy[q]);
-                points.translate(i as usize, g * (weights[q] * dl));
+            let by = |q: usize| Vec2::new(gx[q], gy[q]) * (weights[q] * dl);
+            if let Some(run) = in_order {
+                let p = points.parts();
+                let (dx, dy) = (&mut p.disp_x[run.clone()], &mut p.disp_y[run]);
+                for q in 0..m {
+                    let by = by(q);
+                    dx[q] += by.x;
+                    dy[q] += by.y;
+                }
+            } else {
+                for (q, &i) in poly.iter().enumerate() {
+                    points.translate(i as usize, by(q));
+                }
             }
         }
     }
