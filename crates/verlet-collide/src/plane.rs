@@ -267,21 +267,26 @@ impl Stage for Planes {
         self.log.begin_substep(ctx.substep);
         self.touches.clear();
         self.sliding.resize(points.len());
-        for run in self.asleep.awake(points.len()) {
-            for i in run {
-                if points.inv_mass(i) <= 0.0 {
+        let n = points.len();
+        let p = points.parts();
+        for run in self.asleep.awake(n) {
+            // The run's points through slices cut to it, with no bound to check.
+            let at = run.start;
+            let (sx, sy) = (&p.start_x[run.clone()], &p.start_y[run.clone()]);
+            let (dx, dy) = (&p.disp_x[run.clone()], &p.disp_y[run.clone()]);
+            let (w, r) = (&p.inv_mass[run.clone()], &p.radius[run]);
+            for q in 0..w.len() {
+                if w[q] <= 0.0 {
                     continue;
                 }
-                let d = points.displacement(i);
-                let reach = points.radius(i) + d.norm() + self.margin;
+                let d = Vec2::new(dx[q], dy[q]);
+                let reach = r[q] + d.norm() + self.margin;
+                let position = Vec2::new(sx[q] + dx[q], sy[q] + dy[q]);
                 for (k, plane) in self.planes.iter().enumerate() {
-                    if plane.signed_distance(points.position(i)) < reach {
-                        self.touches.push(Touch::new(
-                            i as u32,
-                            k as u32,
-                            points.inv_mass(i),
-                            self.sliding.get(i),
-                        ));
+                    if plane.signed_distance(position) < reach {
+                        let i = at + q;
+                        let touch = Touch::new(i as u32, k as u32, w[q], self.sliding.get(i));
+                        self.touches.push(touch);
                     }
                 }
             }
