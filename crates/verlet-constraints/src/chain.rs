@@ -332,7 +332,6 @@ pub(crate) fn layout(a: &[u32], b: &[u32]) -> TreeLayout {
         lanes[..group.len()].copy_from_slice(group);
         lanes
     };
-    out.chain_groups.clear();
     for group in chains.chunks(CHAIN_LANES) {
         // Two chains or fewer go alone: copying them into rows and back, and carrying the
         // empty lanes, costs more than stepping the two side by side saves.

@@ -804,8 +804,8 @@ fn parallel_worth_it(size: usize, threads: u32) -> bool {
 
 /// Slots a member of a [`team_sweep`] claims at a time, and the slots a substep's first
 /// sweep zeroes the multipliers of before it projects them ([`owed_chunk`]). Four chunks a
-/// colour on a 128 x 128 cloth balance two threads better than two did (1.6-1.8x against
-/// 1.25-1.5x in the distance bench's summary).
+/// colour on a 128 x 128 cloth balance two threads better than two did (1.68-1.78x in three
+/// runs of four against 1.25-1.28x in four of five, in the distance bench's summary).
 const CHUNK: u32 = 2048;
 
 /// Into how many chunks [`team_sweep`] cuts `batch`: one for a colour too small to share

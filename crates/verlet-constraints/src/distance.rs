@@ -30,7 +30,9 @@ use std::ops::Range;
 use verlet_core::island::{Couplings, Edit, EditLog, Sleeping};
 use verlet_core::math::solve_tridiagonal;
 use verlet_core::snapshot::{StateReader, StateWriter};
-use verlet_core::{CoreError, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2};
+use verlet_core::{
+    CoreError, PointSlices, PointStorage, PointsMut, PointsParts, Stage, StepContext, Vec2,
+};
 
 use crate::Projection;
 use crate::chain::{CHAIN_LANES, ForestCheck, Solver, TreeLayout, TreeLink, layout};
@@ -799,14 +801,9 @@ impl DistanceConstraints {
         points: &mut PointsMut<'_>,
         inv_dt2: f32,
     ) {
-        let p = points.parts();
         let n = self.a.len();
         let mut s = InOrder {
-            sx: p.start_x,
-            sy: p.start_y,
-            w: p.inv_mass,
-            dx: p.disp_x,
-            dy: p.disp_y,
+            p: points.parts(),
             a: &self.a[..n],
             b: &self.b[..n],
             rest: &self.rest[..n],
@@ -864,11 +861,7 @@ const NO_LINK: (usize, f32, f32) = (usize::MAX, 0.0, 0.0);
 
 /// The arrays an insertion-order sweep reads and writes.
 struct InOrder<'a> {
-    sx: &'a [f32],
-    sy: &'a [f32],
-    w: &'a [f32],
-    dx: &'a mut [f32],
-    dy: &'a mut [f32],
+    p: PointsParts<'a>,
     a: &'a [u32],
     b: &'a [u32],
     rest: &'a [f32],
@@ -887,13 +880,14 @@ impl InOrder<'_> {
     #[inline(always)]
     fn link<const MODE: u8, const BACK: bool>(&mut self, k: usize, last: &mut (usize, f32, f32)) {
         let (i, j) = (self.a[k] as usize, self.b[k] as usize);
+        let p = &mut self.p;
         let (dxi, dyi) = if !BACK && i == last.0 {
             (last.1, last.2)
         } else {
-            (self.dx[i], self.dy[i])
+            (p.disp_x[i], p.disp_y[i])
         };
-        let ex = (self.sx[j] - self.sx[i]) + (self.dx[j] - dxi);
-        let ey = (self.sy[j] - self.sy[i]) + (self.dy[j] - dyi);
+        let ex = (p.start_x[j] - p.start_x[i]) + (p.disp_x[j] - dxi);
+        let ey = (p.start_y[j] - p.start_y[i]) + (p.disp_y[j] - dyi);
         let g = if MODE == SHAKE {
             self.grad0[k]
         } else {
@@ -902,8 +896,8 @@ impl InOrder<'_> {
         let (dl, cx, cy) = project::<MODE, false, false>(
             ex,
             ey,
-            self.w[i],
-            self.w[j],
+            p.inv_mass[i],
+            p.inv_mass[j],
             self.rest[k],
             self.compliance[k],
             self.stiffness[k],
@@ -912,11 +906,14 @@ impl InOrder<'_> {
             self.inv_dt2,
         );
         self.lambda[k] += dl;
-        self.dx[i] = dxi - self.w[i] * cx;
-        self.dy[i] = dyi - self.w[i] * cy;
-        let (dxj, dyj) = (self.dx[j] + self.w[j] * cx, self.dy[j] + self.w[j] * cy);
-        self.dx[j] = dxj;
-        self.dy[j] = dyj;
+        p.disp_x[i] = dxi - p.inv_mass[i] * cx;
+        p.disp_y[i] = dyi - p.inv_mass[i] * cy;
+        let (dxj, dyj) = (
+            p.disp_x[j] + p.inv_mass[j] * cx,
+            p.disp_y[j] + p.inv_mass[j] * cy,
+        );
+        p.disp_x[j] = dxj;
+        p.disp_y[j] = dyj;
         *last = (j, dxj, dyj);
     }
 }
@@ -1032,48 +1029,36 @@ impl DistanceConstraints {
 /// order, and where each part starts among them (and the end). Allocates: run after a
 /// structural edit only.
 fn connected_parts(links: &[u32], a: &[u32], b: &[u32], points: usize) -> (Vec<u32>, Vec<u32>) {
-    // Union-find over the points, by the smaller root, with path halving.
-    let mut root: Vec<u32> = (0..points as u32).collect();
-    let find = |root: &mut Vec<u32>, mut i: u32| {
-        while root[i as usize] != i {
-            let up = root[root[i as usize] as usize];
-            root[i as usize] = up;
-            i = up;
-        }
-        i
-    };
+    let mut joined = Couplings::new(points);
     for &k in links {
-        let (ra, rb) = (
-            find(&mut root, a[k as usize]),
-            find(&mut root, b[k as usize]),
-        );
-        root[ra.max(rb) as usize] = ra.min(rb);
+        joined.join(a[k as usize] as usize, b[k as usize] as usize);
     }
-    // Each part numbered by its first link, then the links counted into place.
-    let mut part_of = vec![u32::MAX; points];
-    let mut label = Vec::with_capacity(links.len());
-    let mut sizes: Vec<u32> = Vec::new();
-    for &k in links {
-        let r = find(&mut root, a[k as usize]) as usize;
-        if part_of[r] == u32::MAX {
-            part_of[r] = sizes.len() as u32;
-            sizes.push(0);
+    // Each part numbered by its first link; a stable sort by part keeps each part's links
+    // in insertion order.
+    let (mut number, mut parts) = (vec![u32::MAX; points], 0u32);
+    let mut order: Vec<(u32, u32)> = links
+        .iter()
+        .map(|&k| {
+            let root = joined
+                .root(a[k as usize] as usize)
+                .expect("a checked point");
+            if number[root] == u32::MAX {
+                (number[root], parts) = (parts, parts + 1);
+            }
+            (number[root], k)
+        })
+        .collect();
+    order.sort_by_key(|&(part, _)| part);
+    let mut starts = vec![0u32];
+    for (q, pair) in order.windows(2).enumerate() {
+        if pair[0].0 != pair[1].0 {
+            starts.push(q as u32 + 1);
         }
-        label.push(part_of[r]);
-        sizes[part_of[r] as usize] += 1;
     }
-    let mut starts = Vec::with_capacity(sizes.len() + 1);
-    starts.push(0u32);
-    for &n in &sizes {
-        starts.push(starts.last().expect("starts holds 0") + n);
+    if !order.is_empty() {
+        starts.push(order.len() as u32);
     }
-    let mut next = starts.clone();
-    let mut order = vec![0u32; links.len()];
-    for (&k, &p) in links.iter().zip(&label) {
-        order[next[p as usize] as usize] = k;
-        next[p as usize] += 1;
-    }
-    (order, starts)
+    (order.into_iter().map(|(_, k)| k).collect(), starts)
 }
 
 /// The most Newton steps the direct solver takes on one tree per solver iteration.
