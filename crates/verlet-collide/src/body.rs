@@ -66,7 +66,7 @@
 //! Swept by `cargo run --release --example body_sweep` (PBD, XPBD and SHAKE; 1, 2, 4, 8,
 //! 16 and 32 substeps of a 60 Hz frame; 1 to 4 iterations), twelve blobs dropped into a box
 //! hold from 2 substeps on: no point ends inside another blob. The deepest penetration
-//! after the first 2 s falls from up to 0.22 mm at 2 x 1 to under 1 µm at 16 x 2, and the
+//! after the first 2 s falls from up to 0.14 mm at 2 x 1 to under 1 µm at 16 x 2, and the
 //! worst blob's area error from up to 6.7 % to 0.04 %, with every added substep and
 //! iteration (one exception: PBD at 2 x 3, 0.016 mm against 0.012 at 2 x 2), and from 8
 //! starts a little apart the same from 2 x 1 on. At one substep they do not hold: the
@@ -74,7 +74,7 @@
 //! every projection and iteration count (52 to 294 points inside other blobs, areas 38 % to
 //! 308 % off; 7 or 8 of the 8 starts at 1 x 4). An 80-link rope heaped on itself is the
 //! harder case: from 12 starts (its first point thrown at 0.5 to 1.05 m/s) it passed
-//! through itself in some at 2 substeps (all 12 at 2 x 1, 6 to 8 at 2 x 2, 1 at 2 x 3), in
+//! through itself in some at 2 substeps (all 12 at 2 x 1, 5 or 6 at 2 x 2, 1 at 2 x 3), in
 //! 2 with SHAKE at 8 x 1, and in none at 4 x 1, 4 x 2 or 8 x 2. Use at least two substeps
 //! for bodies that touch, four for ropes that fold onto themselves; the default is eight.
 //!
@@ -124,6 +124,14 @@ pub const DEFAULT_PUSH_SPEED: f32 = 3.0;
 /// The edges' queries are shared among the step's threads from this many edges on.
 #[cfg(feature = "parallel")]
 pub const PARALLEL_MIN_EDGES: usize = 4096;
+
+/// A closed side meets a point over its middle when the point's signed distance from the
+/// side's line, `s`, is within the contact radius, and elsewhere when the point's distance
+/// is. `|s|` is that distance up to the round-off of forming it, a few parts in 10^7 of
+/// the side's length: a point more than this factor of the radius squared away (the radius
+/// and 0.4 %) is clear of the side, whichever way its contact is formed, for sides up to
+/// thousands of radii long.
+const CLEAR: f32 = (1.0 + 1.0 / 256.0) * (1.0 + 1.0 / 256.0);
 
 /// No body: the body of a point no body holds.
 const NONE: u32 = u32::MAX;
@@ -373,6 +381,9 @@ pub struct Bodies {
     /// The candidates near enough to touch during this substep, in order, and each one's
     /// contact state.
     live: Vec<Live>,
+    /// Whether the substeps after the first keep to the candidates that may touch during
+    /// each (see [`Bodies::reset_touches`]).
+    filtering: bool,
     touches: Vec<Touch>,
     sliding: Sliding,
     log: ContactLog,
@@ -417,6 +428,7 @@ impl Default for Bodies {
             touched: Vec::new(),
             exit: Vec::new(),
             live: Vec::new(),
+            filtering: true,
             touches: Vec::new(),
             sliding: Sliding::default(),
             log: ContactLog::default(),
@@ -945,7 +957,16 @@ impl Bodies {
 
     /// Starts every candidate's contact afresh for a substep, and lists those that may
     /// touch during it.
+    ///
+    /// Whether a candidate may is a probe of its points, as dear as an iteration's test of
+    /// it. The first substep of a step asks it of each candidate; when 7 in 8 or more may,
+    /// the rest of the step takes them all without asking, and keeps their records from
+    /// substep to substep. That changes only the cost: a candidate that does not touch
+    /// moves no point. In the settled pile of `examples/pile` some 5,080 of 5,083
+    /// candidates may at every substep (the candidates are the contacts and their
+    /// neighbouring sides).
     fn reset_touches(&mut self, p: &PointsMut<'_>, first: bool) {
+        let filter = first || self.filtering;
         if first {
             self.materials.clear();
             for c in &self.candidates {
@@ -956,23 +977,26 @@ impl Bodies {
             self.touched.clear();
             self.touched.resize(self.candidates.len(), false);
         }
-        self.live.clear();
         self.touches.clear();
+        if !filter && self.live.len() == self.candidates.len() {
+            // Every candidate live already, as the substep before left them: each one's
+            // contact starts afresh in place.
+            for l in &mut self.live {
+                let (i, a, b) = l.ends();
+                l.side = start_side(p, l.outline, i, a, b);
+                l.t = 0.0;
+                let edge = self.candidates[l.j as usize].edge;
+                self.touches
+                    .push(Touch::new(l.i, edge, 0.0, self.sliding.get(i)));
+            }
+            return;
+        }
+        self.live.clear();
         for j in 0..self.candidates.len() {
             let c = self.candidates[j];
             let (i, a, b) = self.ends(j);
             let outline = self.outline[c.body as usize];
-            // The side of an open edge the point starts the substep on.
-            let side = if outline == Outline::Open {
-                let (ab, ap) = (p.start_offset(a, b), p.start_offset(a, i));
-                if ap.x * ab.y - ap.y * ab.x < 0.0 {
-                    -1.0
-                } else {
-                    1.0
-                }
-            } else {
-                1.0
-            };
+            let side = start_side(p, outline, i, a, b);
             let mut live = Live {
                 j: j as u32,
                 i: c.point,
@@ -986,13 +1010,16 @@ impl Bodies {
                 t: 0.0,
             };
             // The live candidates: those that may touch, and every way out of a body.
-            if !(live.exit || self.may_touch(p, &live)) {
+            if !(live.exit || !filter || self.may_touch(p, &live)) {
                 continue;
             }
             live.w = [i, a, b].map(|k| self.weight(p, k));
             self.live.push(live);
             self.touches
                 .push(Touch::new(c.point, c.edge, 0.0, self.sliding.get(i)));
+        }
+        if first {
+            self.filtering = self.live.len() * 8 < self.candidates.len() * 7;
         }
     }
 
@@ -1098,13 +1125,18 @@ impl Bodies {
     /// corner if outside the side's line, and left to the next side if behind it, unless
     /// this side is its way out. An open edge keeps the point on the side it began the
     /// substep on; a loose point is a disc.
-    #[inline]
+    #[inline(always)]
     fn meet(&self, g: &impl Geometry, l: &Live) -> Option<(Vec2, f32, f32)> {
         let (i, a, b) = l.ends();
         let pr = probe(g, i, a, b);
         let radius = self.contact_radius(l, pr.t);
-        let interior = pr.interior();
         let outline = l.outline;
+        if outline == Outline::Closed && !l.exit && pr.dist2 > radius * radius * CLEAR {
+            // Clear of a side that is not the way out, which meets only what lies within
+            // the contact radius of it: most candidates, most of the time.
+            return None;
+        }
+        let interior = pr.interior();
         if outline != Outline::Points
             && let Some(n) = pr.outward()
         {
@@ -1221,6 +1253,21 @@ impl Rule {
             || (self.outline == Outline::Closed && d == self.ring - 1)
             || (self.outline == Outline::Open && d == u32::MAX);
         !near
+    }
+}
+
+/// The side of the line of open edge `a`-`b` point `i` starts the substep on (+1 or -1);
+/// +1 for the other outlines.
+#[inline]
+fn start_side(p: &PointsMut<'_>, outline: Outline, i: usize, a: usize, b: usize) -> f32 {
+    if outline != Outline::Open {
+        return 1.0;
+    }
+    let (ab, ap) = (p.start_offset(a, b), p.start_offset(a, i));
+    if ap.x * ab.y - ap.y * ab.x < 0.0 {
+        -1.0
+    } else {
+        1.0
     }
 }
 
