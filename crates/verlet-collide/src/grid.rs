@@ -1,8 +1,11 @@
-//! A uniform grid of points in flat arrays, hashed: the body stage's broadphase.
+//! A uniform grid of points in flat arrays: the body stage's broadphase.
 //!
-//! Each point is entered in the one cell that holds it, into a table of buckets by a hash
-//! of the cell's coordinates, counting-sorted so the whole grid is two arrays reused from
-//! one build to the next. A point is entered with its box (the ground its disc sweeps this
+//! Each point is entered in the one cell that holds it, counting-sorted into buckets so
+//! the whole grid is two arrays reused from one build to the next. When the cells over
+//! the points' box centres are few enough (at most [`DENSE_PER_POINT`] a point), each cell
+//! is a bucket of its own, row by row, so the cells a query covers in a row are one run of
+//! the sorted points; otherwise (a point far from the others would spread a dense grid
+//! over empty cells) the buckets are a table indexed by a hash of the cell's coordinates. A point is entered with its box (the ground its disc sweeps this
 //! step), in the cell of the box's centre; a query box grown by the largest half-extents
 //! of the boxes in cells visits the cells it covers and meets every box that overlaps it,
 //! once. A point whose reach is far above the others' (one flung across the scene) is kept
@@ -12,8 +15,23 @@
 
 use verlet_core::Vec2;
 
-/// A query over more cells than this (and than there are points) goes through the points.
+/// A query over more cells than this (and than there are points) goes through the points,
+/// in a hashed grid.
 const MOST_CELLS: i64 = 64;
+
+/// A grid whose cells over the points' box centres number at most this many a point (and
+/// 64 more) is laid out densely.
+pub(crate) const DENSE_PER_POINT: i64 = 4;
+
+/// The cells of a dense layout: `nx` by `ny` from cell `(x0, y0)`; cell `(cx, cy)` is
+/// bucket `(cy - y0) nx + (cx - x0)`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Dense {
+    x0: i32,
+    y0: i32,
+    nx: i32,
+    ny: i32,
+}
 
 /// An entered point.
 #[derive(Debug, Clone, Copy, Default)]
@@ -49,6 +67,8 @@ fn pack(cx: i32, cy: i32) -> u64 {
 pub(crate) struct Grid {
     inv_cell: f32,
     mask: u32,
+    /// The dense layout, if the grid has one; else the buckets are hashed.
+    dense: Option<Dense>,
     /// The largest half-extents of a box in the cells (m).
     reach: Vec2,
     /// Bucket `h` holds `cells[start[h]..start[h + 1]]`.
@@ -102,22 +122,54 @@ impl Grid {
         self.wide.clear();
         self.bucket.clear();
         self.reach = Vec2::zeros();
-        let buckets = (2 * self.points.len()).next_power_of_two().max(16);
-        self.mask = buckets as u32 - 1;
-        self.start.clear();
-        self.start.resize(buckets + 1, 0);
+        // The cells of the boxes kept in them, and the range they span.
+        let (mut lo, mut hi) = ((i32::MAX, i32::MAX), (i32::MIN, i32::MIN));
         for k in 0..self.points.len() {
             let e = self.points[k];
             if !(e.hx <= widest && e.hy <= widest) {
-                self.wide.push(e);
                 self.bucket.push(u32::MAX);
                 continue;
             }
             self.reach = Vec2::new(self.reach.x.max(e.hx), self.reach.y.max(e.hy));
-            let key = pack(self.cell(e.x), self.cell(e.y));
-            self.points[k].key = key;
-            let h = self.hash(key);
-            self.bucket.push(h as u32);
+            let (cx, cy) = (self.cell(e.x), self.cell(e.y));
+            (lo, hi) = ((lo.0.min(cx), lo.1.min(cy)), (hi.0.max(cx), hi.1.max(cy)));
+            self.points[k].key = pack(cx, cy);
+            self.bucket.push(0);
+        }
+        let span = |a: i32, b: i32| b as i64 - a as i64 + 1;
+        let (nx, ny) = (span(lo.0, hi.0), span(lo.1, hi.1));
+        let most = DENSE_PER_POINT * self.points.len() as i64 + 64;
+        let dense = nx > 0 && nx.checked_mul(ny).is_some_and(|cells| cells <= most);
+        self.dense = dense.then_some(Dense {
+            x0: lo.0,
+            y0: lo.1,
+            nx: nx as i32,
+            ny: ny as i32,
+        });
+        let buckets = match self.dense {
+            Some(d) => (d.nx * d.ny) as usize,
+            None => {
+                let buckets = (2 * self.points.len()).next_power_of_two().max(16);
+                self.mask = buckets as u32 - 1;
+                buckets
+            }
+        };
+        self.start.clear();
+        self.start.resize(buckets + 1, 0);
+        for k in 0..self.points.len() {
+            let e = self.points[k];
+            if self.bucket[k] == u32::MAX {
+                self.wide.push(e);
+                continue;
+            }
+            let h = match self.dense {
+                Some(d) => {
+                    let (cx, cy) = ((e.key >> 32) as u32 as i32, e.key as u32 as i32);
+                    ((cy - d.y0) * d.nx + (cx - d.x0)) as usize
+                }
+                None => self.hash(e.key),
+            };
+            self.bucket[k] = h as u32;
             self.start[h + 1] += 1;
         }
         for h in 0..buckets {
@@ -147,6 +199,25 @@ impl Grid {
         let r = self.reach;
         let (x0, y0) = (self.cell(lo.x - r.x), self.cell(lo.y - r.y));
         let (x1, y1) = (self.cell(hi.x + r.x), self.cell(hi.y + r.y));
+        if let Some(d) = self.dense {
+            // The covered cells of each row, cut to the grid's, are one run of buckets.
+            let (ax, bx) = (x0.max(d.x0) - d.x0, x1.min(d.x0 + d.nx - 1) - d.x0);
+            let (ay, by) = (y0.max(d.y0) - d.y0, y1.min(d.y0 + d.ny - 1) - d.y0);
+            if ax <= bx {
+                for row in ay..=by {
+                    let first = (row * d.nx + ax) as usize;
+                    let last = (row * d.nx + bx) as usize;
+                    let run = self.start[first] as usize..self.start[last + 1] as usize;
+                    for e in &self.cells[run] {
+                        if e.overlaps(lo, hi) {
+                            meet(e);
+                        }
+                    }
+                }
+            }
+            self.meet_wide(lo, hi, meet);
+            return;
+        }
         let count = (x1 as i64 - x0 as i64 + 1) * (y1 as i64 - y0 as i64 + 1);
         if count > MOST_CELLS.max(self.cells.len() as i64) {
             for e in &self.points {
@@ -168,6 +239,12 @@ impl Grid {
                 }
             }
         }
+        self.meet_wide(lo, hi, meet);
+    }
+
+    /// Calls `meet` with every box kept out of the cells that overlaps `lo..hi`.
+    #[inline]
+    fn meet_wide(&self, lo: Vec2, hi: Vec2, mut meet: impl FnMut(&Entry)) {
         for e in &self.wide {
             if e.overlaps(lo, hi) {
                 meet(e);
@@ -183,7 +260,7 @@ mod tests {
 
     /// Every overlapping box once, and no other, against a brute-force check, at cell
     /// sizes from far below to far above the boxes, with some boxes kept out of the
-    /// cells.
+    /// cells: the small cells hashed, the large ones laid out densely.
     #[test]
     fn a_query_meets_each_overlapping_point_once() {
         let mut seed = 7u32;
@@ -207,6 +284,7 @@ mod tests {
                 (c - vec2(r, r), c + vec2(r, r))
             })
             .collect();
+        let mut layouts = Vec::new();
         for cell in [0.01, 0.1, 0.5, 3.0, 100.0] {
             let mut grid = Grid::default();
             grid.clear();
@@ -214,6 +292,7 @@ mod tests {
                 grid.enter(k as u32, *at, vec2(*r, 0.5 * r));
             }
             grid.build(cell, 1.0);
+            layouts.push(grid.dense.is_some());
             for (lo, hi) in &boxes {
                 let mut met = Vec::new();
                 grid.query(*lo, *hi, |e| met.push(e.item));
@@ -228,5 +307,10 @@ mod tests {
                 assert_eq!(met, expected, "cell {cell}");
             }
         }
+        assert_eq!(
+            layouts,
+            [false, false, true, true, true],
+            "dense from 0.5 m cells on"
+        );
     }
 }
