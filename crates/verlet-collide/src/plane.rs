@@ -93,6 +93,10 @@ pub struct Planes {
     log: ContactLog,
     /// The points that sleep ([`Stage::set_sleeping`]): left out of the contact tests.
     asleep: SleepMask,
+    /// Scratch for finding the substep's touches: each point's reach, and a bit for each
+    /// plane it may touch, 32 planes to a word.
+    reach: Vec<f32>,
+    near: Vec<u32>,
 }
 
 impl Default for Planes {
@@ -105,6 +109,8 @@ impl Default for Planes {
             sliding: Sliding::default(),
             log: ContactLog::default(),
             asleep: SleepMask::default(),
+            reach: Vec::new(),
+            near: Vec::new(),
         }
     }
 }
@@ -269,24 +275,64 @@ impl Stage for Planes {
         self.sliding.resize(points.len());
         let n = points.len();
         let p = points.parts();
-        for run in self.asleep.awake(n) {
+        let words = self.planes.len().div_ceil(32);
+        let Planes {
+            planes,
+            margin,
+            touches,
+            sliding,
+            asleep,
+            reach,
+            near,
+            ..
+        } = self;
+        for run in asleep.awake(n) {
             // The run's points through slices cut to it, with no bound to check.
             let at = run.start;
             let (sx, sy) = (&p.start_x[run.clone()], &p.start_y[run.clone()]);
             let (dx, dy) = (&p.disp_x[run.clone()], &p.disp_y[run.clone()]);
             let (w, r) = (&p.inv_mass[run.clone()], &p.radius[run]);
-            for q in 0..w.len() {
-                if w[q] <= 0.0 {
-                    continue;
+            let len = w.len();
+            // Each point's reach, then each plane's test of every point, in loops without a
+            // branch, which the compiler vectorises; then the touches, point by point and
+            // each point's planes in order.
+            reach.clear();
+            // Written out as `Vec2::norm` and `Plane::signed_distance` form them, to the bit.
+            reach.extend((0..len).map(|q| r[q] + (dx[q] * dx[q] + dy[q] * dy[q]).sqrt() + *margin));
+            near.clear();
+            near.resize(len * words, 0);
+            for (k, plane) in planes.iter().enumerate() {
+                let bit = 1u32 << (k % 32);
+                let near = &mut near[(k / 32) * len..][..len];
+                let (nx, ny, offset) = (plane.normal.x, plane.normal.y, plane.offset);
+                let starts = sx.iter().zip(sy);
+                let moves = dx.iter().zip(dy);
+                let own = w.iter().zip(reach.iter());
+                for (m, (((sx, sy), (dx, dy)), (w, reach))) in
+                    near.iter_mut().zip(starts.zip(moves).zip(own))
+                {
+                    let (x, y) = (sx + dx, sy + dy);
+                    let hit = (*w > 0.0) & (nx * x + ny * y - offset < *reach);
+                    *m |= u32::from(hit) * bit;
                 }
-                let d = Vec2::new(dx[q], dy[q]);
-                let reach = r[q] + d.norm() + self.margin;
-                let position = Vec2::new(sx[q] + dx[q], sy[q] + dy[q]);
-                for (k, plane) in self.planes.iter().enumerate() {
-                    if plane.signed_distance(position) < reach {
-                        let i = at + q;
-                        let touch = Touch::new(i as u32, k as u32, w[q], self.sliding.get(i));
-                        self.touches.push(touch);
+            }
+            let mut list = |q: usize, word: usize, mut bits: u32| {
+                while bits != 0 {
+                    let k = word * 32 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    let i = at + q;
+                    touches.push(Touch::new(i as u32, k as u32, w[q], sliding.get(i)));
+                }
+            };
+            if words == 1 {
+                // Up to 32 planes, as nearly always: one word a point, most of them 0.
+                for (q, &bits) in near.iter().enumerate().filter(|(_, bits)| **bits != 0) {
+                    list(q, 0, bits);
+                }
+            } else {
+                for q in 0..len {
+                    for word in 0..words {
+                        list(q, word, near[word * len + q]);
                     }
                 }
             }
