@@ -196,6 +196,9 @@ struct Live {
     /// it was found inside, far from every side, at the start of the step.
     outline: Outline,
     exit: bool,
+    /// Whether the contact has touched this substep: until it has, an iteration it is
+    /// clear in has no contact state to clear, and reads none.
+    touched: bool,
     /// The side of an open edge the point began the substep on (+1 or -1); +1 for the
     /// other outlines.
     side: f32,
@@ -985,6 +988,7 @@ impl Bodies {
                 let (i, a, b) = l.ends();
                 l.side = start_side(p, l.outline, i, a, b);
                 l.t = 0.0;
+                l.touched = false;
                 let edge = self.candidates[l.j as usize].edge;
                 self.touches
                     .push(Touch::new(l.i, edge, 0.0, self.sliding.get(i)));
@@ -1004,6 +1008,7 @@ impl Bodies {
                 b: b as u32,
                 outline,
                 exit: self.exit[j],
+                touched: false,
                 side,
                 w: [0.0; 3],
                 r: [p.radius(i), p.radius(a), p.radius(b)],
@@ -1082,6 +1087,7 @@ impl Bodies {
         let rel = p.displacement(i) - (p.displacement(a) * sa + p.displacement(b) * sb);
         touch.weight = w;
         touch.record(normal, depth, normal.dot(&rel), inv_dt);
+        l.touched = touch.touched();
         if depth > 0.0 {
             let fix = touch.correction(normal, depth, rel, material) / w;
             p.translate(i, fix * wi);
@@ -1106,7 +1112,8 @@ impl Bodies {
                 }
                 self.resolve(points, k, normal, depth, t, ctx.inv_dt)
             }
-            None => self.touches[k].clear(),
+            None if l.touched => self.touches[k].clear(),
+            None => {}
         }
     }
 
@@ -1299,8 +1306,8 @@ impl Stage for Bodies {
         let mut mark = std::mem::take(&mut self.held_mark);
         mark.resize(self.body_of.len(), false);
         let (mut lo, mut hi) = (usize::MAX, 0);
-        for (l, touch) in self.live.iter().zip(&self.touches) {
-            if touch.touched() {
+        for l in &self.live {
+            if l.touched {
                 let (i, a, b) = l.ends();
                 for p in [i, a, b] {
                     mark[p] = true;
@@ -1493,7 +1500,7 @@ impl Stage for Bodies {
 
     fn end_substep(&mut self, v: &mut VelocitiesMut<'_>, ctx: &StepContext) {
         for (l, touch) in self.live.iter().zip(&self.touches) {
-            if !touch.touched() {
+            if !l.touched {
                 continue;
             }
             let j = l.j as usize;
