@@ -388,6 +388,8 @@ pub struct Bodies {
     /// each (see [`Bodies::reset_touches`]).
     filtering: bool,
     touches: Vec<Touch>,
+    /// Scratch: the contact states of the substep's touched contacts, in order.
+    touched_now: Vec<Touch>,
     sliding: Sliding,
     log: ContactLog,
     pairs: Vec<Touching>,
@@ -400,8 +402,9 @@ pub struct Bodies {
     /// Scratch for finding them again.
     near: Vec<(u32, u32)>,
     edits: EditLog,
-    /// Scratch: the points [`Stage::held_points`] has marked, all false between calls.
-    held_mark: Vec<bool>,
+    /// Scratch: the points [`Stage::held_points`] has marked, a bit each, all clear
+    /// between calls.
+    held_mark: Vec<u64>,
 }
 
 impl Default for Bodies {
@@ -433,6 +436,7 @@ impl Default for Bodies {
             live: Vec::new(),
             filtering: true,
             touches: Vec::new(),
+            touched_now: Vec::new(),
             sliding: Sliding::default(),
             log: ContactLog::default(),
             pairs: Vec::new(),
@@ -1302,25 +1306,28 @@ impl Stage for Bodies {
     /// pressed against another moves with it, and a settling stage leaves its polygon to
     /// the iterations.
     fn held_points(&mut self, held: &mut Vec<Held>) {
-        // Each point once, in order: marked, then read back over the marked range.
+        // Each point once, in order: a bit set for each, then the words over the marked
+        // range read back, a set bit at a time.
         let mut mark = std::mem::take(&mut self.held_mark);
-        mark.resize(self.body_of.len(), false);
+        mark.resize(self.body_of.len().div_ceil(64), 0);
         let (mut lo, mut hi) = (usize::MAX, 0);
         for l in &self.live {
             if l.touched {
                 let (i, a, b) = l.ends();
                 for p in [i, a, b] {
-                    mark[p] = true;
+                    mark[p / 64] |= 1 << (p % 64);
                     (lo, hi) = (lo.min(p), hi.max(p));
                 }
             }
         }
-        for (p, m) in mark.iter_mut().enumerate().take(hi + 1).skip(lo) {
-            if std::mem::take(m) {
+        for (k, word) in mark.iter_mut().enumerate().take(hi / 64 + 1).skip(lo / 64) {
+            let mut bits = std::mem::take(word);
+            while bits != 0 {
                 held.push(Held {
-                    point: p as u32,
+                    point: (k * 64) as u32 + bits.trailing_zeros(),
                     normal: Vec2::zeros(),
                 });
+                bits &= bits - 1;
             }
         }
         self.held_mark = mark;
@@ -1499,10 +1506,12 @@ impl Stage for Bodies {
     }
 
     fn end_substep(&mut self, v: &mut VelocitiesMut<'_>, ctx: &StepContext) {
+        self.touched_now.clear();
         for (l, touch) in self.live.iter().zip(&self.touches) {
             if !l.touched {
                 continue;
             }
+            self.touched_now.push(*touch);
             let j = l.j as usize;
             self.touched[j] = true;
             let (i, a, b) = l.ends();
@@ -1527,10 +1536,12 @@ impl Stage for Bodies {
                 }
             }
         }
-        self.sliding.update(&self.touches);
+        // What slid and what touched, from the touched contacts alone: the others neither
+        // slid nor touched.
+        self.sliding.update(&self.touched_now);
         let edge_body = &self.edge_body;
         self.log.end_substep(
-            &self.touches,
+            &self.touched_now,
             |e| edge_body[e as usize],
             ctx.dt,
             ctx.frame_dt,
