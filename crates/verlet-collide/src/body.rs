@@ -36,17 +36,19 @@
 //! so every contact conserves the pair's linear momentum. The two bodies' [`Material`]s
 //! mix by [`Material::combine`].
 //!
-//! # The broadphase: a spatial hash rebuilt each step
+//! # The broadphase: a uniform grid rebuilt each step
 //!
 //! At the first substep of each step every body point gets the box its disc sweeps until
-//! the step ends at its present speed, and goes into a uniform grid, hashed, in the cell of
-//! its box's centre; a cell is an edge and a mean box wide. The grid is a counting sort
-//! into flat arrays, reused from step to step, so it allocates nothing once warm. Each edge
-//! then asks the grid for the boxes that overlap its own (its ends' boxes, and the margin)
-//! and keeps the points close enough to touch it before the step ends at the speed they
-//! close on it. Each pair is found once, and the pairs are sorted by point, so the same
-//! scene gives the same pairs in the same order. The cost is linear in the points and
-//! edges, whatever the number of bodies. From [`PARALLEL_MIN_EDGES`] edges on (with the
+//! the step ends at its present speed, and goes into a uniform grid, in the cell of its
+//! box's centre; a cell is an edge and a mean box wide. The grid is a counting sort into
+//! flat arrays, reused from step to step, so it allocates nothing once warm: a bucket a
+//! cell, row by row, when the cells over the points number at most four a point, and
+//! otherwise buckets by a hash of the cell (a point flung far from the rest would spread a
+//! dense grid over empty cells). Each edge then asks the grid for the boxes that overlap
+//! its own (its ends' boxes, and the margin) and keeps the points close enough to touch it
+//! before the step ends at the speed they close on it. Each pair is found once, and the
+//! pairs are sorted by point, so the same scene gives the same pairs in the same order.
+//! The cost is linear in the points and edges, whatever the number of bodies. From [`PARALLEL_MIN_EDGES`] edges on (with the
 //! `parallel` feature) the edges' queries are shared among the step's threads, each run of
 //! edges into a list of its own, joined in order before the sort: the same bits on any
 //! number of threads.

@@ -50,7 +50,7 @@
 //!   BVH broadphase, with the swept path of each point tested so nothing passes through a
 //!   thin shape. The module's docs explain the broadphase and the tunnelling test.
 //! - [`Bodies`] ([`body`]): soft bodies against each other — the points of each body
-//!   against the edges of the others (and, where asked, of its own), behind a spatial hash
+//!   against the edges of the others (and, where asked, of its own), behind a uniform grid
 //!   rebuilt each step. Its module's docs explain how a contact between two bodies keeps
 //!   momentum and why the stage lives in this layer.
 //! - [`Material`] ([`material`]): restitution and static and kinetic friction, shared by
