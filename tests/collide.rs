@@ -570,6 +570,43 @@ fn contacts_name_the_points_touching_each_collider_with_normal_and_depth() {
     assert!(w.stage(level).unwrap().contacts_with(rock).next().is_none());
 }
 
+/// Past the first 32 planes a point is still met by each one it touches, and its contacts
+/// are listed in plane order: the planes' search keeps a bit a plane, 32 to a word.
+#[test]
+fn a_point_touching_planes_past_the_32nd_meets_each_in_order() {
+    let mut w = world(8);
+    let mut planes = Planes::new();
+    let r = 0.05;
+    // 40 planes: a wall at x = 0 as plane 5, the ground as plane 37, the rest walls 100 m
+    // and more away.
+    for k in 0..40 {
+        let plane = match k {
+            5 => Plane::new(vec2(1.0, 0.0), vec2(0.0, 0.0)).unwrap(),
+            37 => Plane::ground(0.0).unwrap(),
+            _ => Plane::new(vec2(1.0, 0.0), vec2(-100.0 - k as f32, 0.0)).unwrap(),
+        };
+        planes.add(plane, Material::default());
+    }
+    let stage = w.add_stage(planes).unwrap();
+    // In the corner, 1 cm into the wall and the ground.
+    let cornered = w
+        .add_point(Point::new(vec2(r - 0.01, r - 0.01)).with_radius(r))
+        .unwrap();
+    let flying = w.add_point(Point::new(vec2(3.0, 2.0))).unwrap();
+    w.step(DT).unwrap();
+    let planes = w.stage(stage).unwrap();
+    let met: Vec<u32> = (planes.contacts_of(cornered).iter())
+        .map(|c| c.collider)
+        .collect();
+    assert_eq!(met, [5, 37], "the wall and the ground, in order");
+    assert!(planes.contacts_of(flying).is_empty());
+    for _ in 0..60 {
+        w.step(DT).unwrap();
+    }
+    let p = pos(&w, cornered);
+    assert!(p.x > r - 1e-4 && p.y > r - 1e-4, "out of the corner: {p:?}");
+}
+
 #[test]
 fn bad_collision_input_is_rejected_by_name_and_changes_nothing() {
     use CollideError::*;

@@ -48,10 +48,10 @@
 //! its own (its ends' boxes, and the margin) and keeps the points close enough to touch it
 //! before the step ends at the speed they close on it. Each pair is found once, and the
 //! pairs are sorted by point, so the same scene gives the same pairs in the same order.
-//! The cost is linear in the points and edges, whatever the number of bodies. From [`PARALLEL_MIN_EDGES`] edges on (with the
-//! `parallel` feature) the edges' queries are shared among the step's threads, each run of
-//! edges into a list of its own, joined in order before the sort: the same bits on any
-//! number of threads.
+//! The cost is linear in the points and edges, whatever the number of bodies. From
+//! [`PARALLEL_MIN_EDGES`] edges on (with the `parallel` feature) the edges' queries are
+//! shared among the step's threads, each run of edges into a list of its own, joined in
+//! order before the sort: the same bits on any number of threads.
 //!
 //! Each substep then keeps the pairs within reach of touching during it (the contact
 //! radius, the pair's closing motion and the margin), and its iterations resolve those
@@ -970,10 +970,11 @@ impl Bodies {
     /// Whether a candidate may is a probe of its points, as dear as an iteration's test of
     /// it. The first substep of a step asks it of each candidate; when 7 in 8 or more may,
     /// the rest of the step takes them all without asking, and keeps their records from
-    /// substep to substep. That changes only the cost: a candidate that does not touch
-    /// moves no point. In the settled pile of `examples/pile` some 5,080 of 5,083
-    /// candidates may at every substep (the candidates are the contacts and their
-    /// neighbouring sides).
+    /// substep to substep. A candidate that does not touch moves no point, so that changes
+    /// only the cost, but for a candidate the probe would have dropped and the iterations
+    /// brought into contact after all, which is now met. In the settled pile of
+    /// `examples/pile` some 5,080 of 5,083 candidates may at every substep (the candidates
+    /// are the contacts and their neighbouring sides).
     fn reset_touches(&mut self, p: &PointsMut<'_>, first: bool) {
         let filter = first || self.filtering;
         if first {

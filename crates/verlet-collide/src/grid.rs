@@ -5,13 +5,14 @@
 //! the points' box centres are few enough (at most [`DENSE_PER_POINT`] a point), each cell
 //! is a bucket of its own, row by row, so the cells a query covers in a row are one run of
 //! the sorted points; otherwise (a point far from the others would spread a dense grid
-//! over empty cells) the buckets are a table indexed by a hash of the cell's coordinates. A point is entered with its box (the ground its disc sweeps this
-//! step), in the cell of the box's centre; a query box grown by the largest half-extents
-//! of the boxes in cells visits the cells it covers and meets every box that overlaps it,
-//! once. A point whose reach is far above the others' (one flung across the scene) is kept
-//! out of the cells, so it does not grow every query, and is met by every query whose box
-//! it overlaps; a query too large for the grid goes through the points one by one. Either
-//! way the cost stays linear in the points, never in the cells.
+//! over empty cells) the buckets are a table indexed by a hash of the cell's coordinates.
+//! A point is entered with its box (the ground its disc sweeps this step), in the cell of
+//! the box's centre; a query box grown by the largest half-extents of the boxes in cells
+//! visits the cells it covers and meets every box that overlaps it, once. A point whose
+//! reach is far above the others' (one flung across the scene) is kept out of the cells,
+//! so it does not grow every query, and is met by every query whose box it overlaps; a
+//! query too large for a hashed grid goes through the points one by one. Either way the
+//! cost stays linear in the points, never in the cells.
 
 use verlet_core::Vec2;
 
@@ -21,7 +22,7 @@ const MOST_CELLS: i64 = 64;
 
 /// A grid whose cells over the points' box centres number at most this many a point (and
 /// 64 more) is laid out densely.
-pub(crate) const DENSE_PER_POINT: i64 = 4;
+const DENSE_PER_POINT: i64 = 4;
 
 /// The cells of a dense layout: `nx` by `ny` from cell `(x0, y0)`; cell `(cx, cy)` is
 /// bucket `(cy - y0) nx + (cx - x0)`.

@@ -298,7 +298,10 @@ impl Stage for Planes {
             // each point's planes in order.
             reach.clear();
             // Written out as `Vec2::norm` and `Plane::signed_distance` form them, to the bit.
-            reach.extend((0..len).map(|q| r[q] + (dx[q] * dx[q] + dy[q] * dy[q]).sqrt() + *margin));
+            let (moves, margin) = (dx.iter().zip(dy), *margin);
+            reach.extend(
+                (r.iter().zip(moves)).map(|(r, (x, y))| r + (x * x + y * y).sqrt() + margin),
+            );
             near.clear();
             near.resize(len * words, 0);
             for (k, plane) in planes.iter().enumerate() {
