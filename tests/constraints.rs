@@ -377,3 +377,63 @@ fn a_parameter_edited_in_place_steps_as_a_fresh_layout_would() {
     let l = d.length(a.points(), 160).unwrap();
     assert!(l < 0.047, "{l}");
 }
+
+/// A world whose only stage is a set of links on the direct solver runs a substep's
+/// iterations in one call, and stops once every tree is measured to hold: the iterations
+/// left would change nothing. So a rope stepped alone gets the bits of the same rope with
+/// a plane far below it, which makes the world call the links once an iteration. Stiff
+/// XPBD, a heavy end (more Newton steps), soft PBD (a step every iteration, never
+/// settled) and four ropes side by side in lanes, at 1 to 4 iterations.
+#[test]
+fn links_alone_on_the_direct_solver_get_the_bits_of_links_solved_an_iteration_at_a_time() {
+    let rope =
+        |projection: Projection, link: Link, heavy: bool, ropes: usize, iterations, plane| {
+            let mut w = world(8, iterations);
+            let links = w.add_stage(DistanceConstraints::new(projection)).unwrap();
+            for r in 0..ropes {
+                let x = r as f32;
+                let top = w.add_point(Point::new(vec2(x, 0.0)).pinned()).unwrap();
+                for k in 1..24 {
+                    let mass = if heavy && k == 23 { 100.0 } else { 0.1 };
+                    let p = Point::new(vec2(x + 0.1 * k as f32, 0.0)).with_mass(mass);
+                    let i = w.add_point(p).unwrap();
+                    w.edit_stage(links, |d, p| d.add(p, i - 1, i, link))
+                        .unwrap();
+                }
+                let _ = top;
+            }
+            if plane {
+                let mut planes = Planes::new();
+                planes.add(Plane::ground(-1000.0).unwrap(), Material::default());
+                w.add_stage(planes).unwrap();
+            }
+            for _ in 0..90 {
+                w.step(1.0 / 60.0).unwrap();
+            }
+            let p = w.points();
+            (0..p.len())
+                .flat_map(|i| {
+                    let v = p.position(i).unwrap();
+                    [v.x.to_bits(), v.y.to_bits()]
+                })
+                .collect::<Vec<u32>>()
+        };
+    let soft = Link::rigid().with_stiffness(0.5);
+    let cases = [
+        (Projection::Xpbd, Link::rigid(), false, 1),
+        (Projection::Xpbd, Link::rigid(), true, 1),
+        (Projection::Pbd, Link::rigid(), true, 1),
+        (Projection::Pbd, soft, false, 1),
+        (Projection::Xpbd, Link::rigid(), true, 4),
+    ];
+    for (projection, link, heavy, ropes) in cases {
+        for iterations in 1..=4 {
+            let alone = rope(projection, link, heavy, ropes, iterations, false);
+            let beside = rope(projection, link, heavy, ropes, iterations, true);
+            assert!(
+                alone == beside,
+                "{projection:?}, heavy {heavy}, {ropes} ropes, {iterations} iterations"
+            );
+        }
+    }
+}

@@ -945,6 +945,7 @@ impl DistanceConstraints {
         let mut direct = self.direct.take().unwrap_or_default();
         direct.trees = layout(&self.a, &self.b);
         direct.scratch.resize(&direct.trees);
+        direct.settled = false;
         self.direct = Some(direct);
         self.trees_dirty = false;
     }
@@ -1133,6 +1134,9 @@ impl<'a> ChainArrays<'a> {
 struct Direct {
     trees: TreeLayout,
     scratch: TreeScratch,
+    /// Whether every tree held when the last solve left it (measured so, after its last
+    /// step): a solve that follows with no point moved in between would change nothing.
+    settled: bool,
 }
 
 /// Scratch of the direct solver, sized once per edit.
@@ -1235,16 +1239,22 @@ impl DistanceConstraints {
         let Some(mut direct) = self.direct.take() else {
             return; // laid out at the latest by the first solve
         };
-        let Direct { trees, scratch: sc } = &mut *direct;
+        let Direct {
+            trees,
+            scratch: sc,
+            settled,
+        } = &mut *direct;
         let trees = &*trees;
+        // Whether every tree is left measured to hold.
+        let mut held = true;
         if MODE != SHAKE {
             for group in &trees.chain_groups {
-                if group[1] == u32::MAX {
+                held &= if group[1] == u32::MAX {
                     let t = group[0] as usize;
-                    self.lone_chain_newton::<MODE>(sc, trees, t, points, inv_dt2);
+                    self.lone_chain_newton::<MODE>(sc, trees, t, points, inv_dt2)
                 } else {
-                    self.chain_newton::<MODE>(&mut sc.chains, trees, group, points, inv_dt2);
-                }
+                    self.chain_newton::<MODE>(&mut sc.chains, trees, group, points, inv_dt2)
+                };
             }
         }
         for t in 0..trees.start.len() - 1 {
@@ -1257,6 +1267,7 @@ impl DistanceConstraints {
             // directions and so still has to prove itself.
             let mut unproven: Option<f32> = None;
             let mut taken = 0;
+            let mut tree_held = false;
             loop {
                 if taken == steps && unproven.is_none() {
                     break;
@@ -1271,9 +1282,11 @@ impl DistanceConstraints {
                         start_dirs = false;
                         taken -= 1;
                     } else if holds || taken == steps {
+                        tree_held = holds;
                         break;
                     }
                 } else if holds {
+                    tree_held = true;
                     break;
                 }
                 if !self.newton_step::<MODE>(sc, trees, t, points, inv_dt2, start_dirs) {
@@ -1282,7 +1295,9 @@ impl DistanceConstraints {
                 taken += 1;
                 unproven = start_dirs.then_some(worst);
             }
+            held &= tree_held;
         }
+        *settled = held;
         self.direct = Some(direct);
     }
 
@@ -1293,7 +1308,8 @@ impl DistanceConstraints {
     /// algorithm on the symmetric tridiagonal system, the coupling of links `q - 1` and `q`
     /// being `-w (n_(q-1) . n_q)` at the point they share), the second substitutes back and
     /// moves each point once. A chain stops, as the general path does, once it holds, and
-    /// is left as it is if a pivot vanished or its step is not finite.
+    /// is left as it is if a pivot vanished or its step is not finite. Returns whether
+    /// every chain of the group was left measured to hold.
     ///
     /// The chains are copied into `rows` first, link `q` of each chain side by side in row
     /// `q`, stepped there in the four lanes of [`F4`] and copied back: the steps then run
@@ -1308,7 +1324,7 @@ impl DistanceConstraints {
         group: &[u32; CHAIN_LANES],
         points: &mut PointsMut<'_>,
         inv_dt2: f32,
-    ) {
+    ) -> bool {
         let p = points.parts();
         let (mut n, mut links, mut chain) = ([0usize; 4], [&[][..]; 4], [&[][..]; 4]);
         for (l, &t) in group.iter().enumerate() {
@@ -1357,6 +1373,8 @@ impl DistanceConstraints {
         // The lanes that step until they hold: all for XPBD, the rigid chains for PBD (a
         // softer PBD chain takes one step, its stiffness being defined per step).
         let converge = M4::from_bools(rigid);
+        let used = M4::from_bools(n.map(|n| n > 0));
+        let mut held = false;
         for _ in 0..MAX_NEWTON_STEPS {
             let mut holds = converge;
             let mut regular = M4::from_bools([true; 4]);
@@ -1389,6 +1407,7 @@ impl DistanceConstraints {
             }
             active = active & !holds & regular;
             if !active.any() {
+                held = !(used & !holds).any();
                 break;
             }
             let (mut next, mut finite) = (zero, M4::from_bools([true; 4]));
@@ -1430,6 +1449,7 @@ impl DistanceConstraints {
                 }
             }
         }
+        held
     }
 
     /// The measuring pass of [`lone_chain_newton`](Self::lone_chain_newton): every link's
@@ -1490,7 +1510,8 @@ impl DistanceConstraints {
     /// [`chain_newton`](Self::chain_newton) for a chain with no other in its group, in
     /// place and one lane wide: the same arithmetic in the same order, so the same bits,
     /// without copying the chain into rows and back or carrying three empty lanes, which on
-    /// a lone 63-link rope cost more than the steps themselves.
+    /// a lone 63-link rope cost more than the steps themselves. Returns whether the chain
+    /// was left measured to hold.
     fn lone_chain_newton<const MODE: u8>(
         &mut self,
         sc: &mut TreeScratch,
@@ -1498,7 +1519,7 @@ impl DistanceConstraints {
         t: usize,
         points: &mut PointsMut<'_>,
         inv_dt2: f32,
-    ) {
+    ) -> bool {
         let converge = MODE != PBD || self.rigid_tree(trees, t);
         let steps = if converge { MAX_NEWTON_STEPS } else { 1 };
         let links = trees.tree_links(t);
@@ -1533,7 +1554,7 @@ impl DistanceConstraints {
                 }
             };
             if holds {
-                return;
+                return true;
             }
             let p = points.parts();
             let (w, dx, dy) = (p.inv_mass, p.disp_x, p.disp_y);
@@ -1558,7 +1579,7 @@ impl DistanceConstraints {
                 (prev_n, prev_inv, prev_r) = (nq, inv, r);
             }
             if !regular {
-                return;
+                return false;
             }
             let (mut next, mut finite) = (0.0f32, true);
             for q in (0..n).rev() {
@@ -1568,7 +1589,7 @@ impl DistanceConstraints {
                 finite &= next.is_finite();
             }
             if !finite {
-                return;
+                return false;
             }
             // Point q takes link q - 1's correction and gives link q's.
             let mut prev = [0.0f32; 2];
@@ -1591,6 +1612,7 @@ impl DistanceConstraints {
                 prev = cur;
             }
         }
+        false
     }
 
     /// Whether every link of tree `t` has PBD stiffness 1: a rigid PBD tree is stepped
@@ -2004,6 +2026,11 @@ impl Stage for DistanceConstraints {
         if self.solver != InUse::Coloured {
             for k in 0..iterations {
                 self.solve(points, &ctx.at(ctx.substep, ctx.iteration + k));
+                // Every tree measured to hold, and no other stage to move a point before
+                // the next iteration: it would measure them again and change nothing.
+                if self.solver == InUse::Direct && self.direct.as_ref().is_some_and(|d| d.settled) {
+                    break;
+                }
             }
             return;
         }
