@@ -1096,6 +1096,17 @@ fn holds_within_scalar(rest: f32, at_x: f32, at_y: f32) -> f32 {
     DIRECT_TOLERANCE * rest.max(MIN_LENGTH) + 8.0 * f32::EPSILON * scale
 }
 
+/// What a lone chain's Newton step moves ([`DistanceConstraints::step_chain`]): the points'
+/// inverse masses and displacements, the links' multipliers and stiffnesses, whole or cut
+/// to the chain.
+struct StepArrays<'a> {
+    w: &'a [f32],
+    dx: &'a mut [f32],
+    dy: &'a mut [f32],
+    lambda: &'a mut [f32],
+    stiffness: &'a [f32],
+}
+
 /// What a lone chain is measured from ([`DistanceConstraints::measure_chain`]): the point
 /// arrays and the link arrays, whole or cut to the chain.
 #[derive(Clone, Copy)]
@@ -1557,62 +1568,110 @@ impl DistanceConstraints {
                 return true;
             }
             let p = points.parts();
-            let (w, dx, dy) = (p.inv_mass, p.disp_x, p.disp_y);
-            let (unit, off, lens) = (&mut sc.unit[..n], &mut sc.upper[..n], &sc.len[..n]);
-            let (pivots, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
-            // Eliminate: each diagonal becomes its inverse pivot, each right-hand side
-            // takes the previous link's share.
-            let mut regular = true;
-            let (mut prev_n, mut prev_inv, mut prev_r) = ([0.0f32; 2], 0.0f32, 0.0f32);
-            for q in 0..n {
-                // The direction: the offset over its length, a division off the chain of
-                // pivots (and 0 / 1 for a dead row).
-                let inv_len = 1.0 / lens[q];
-                let nq = [unit[q][0] * inv_len, unit[q][1] * inv_len];
-                unit[q] = nq;
-                let o = -w[chain[q] as usize] * dot(prev_n, nq);
-                let pivot = pivots[q] - o * o * prev_inv;
-                let r = rhs[q] - o * prev_inv * prev_r;
-                regular &= pivot.abs() > f32::MIN_POSITIVE; // false for NaN too
-                let inv = 1.0 / pivot;
-                (off[q], pivots[q], rhs[q]) = (o, inv, r);
-                (prev_n, prev_inv, prev_r) = (nq, inv, r);
-            }
-            if !regular {
-                return false;
-            }
-            let (mut next, mut finite) = (0.0f32, true);
-            for q in (0..n).rev() {
-                let coupling = if q + 1 < n { off[q + 1] * next } else { 0.0 };
-                next = (rhs[q] - coupling) * pivots[q];
-                rhs[q] = next;
-                finite &= next.is_finite();
-            }
-            if !finite {
-                return false;
-            }
-            // Point q takes link q - 1's correction and gives link q's.
-            let mut prev = [0.0f32; 2];
-            for q in 0..=n {
-                let cur = if q < n {
-                    let k = links[q].constraint as usize;
-                    let dl = if MODE == PBD {
-                        self.stiffness[k] * rhs[q]
-                    } else {
-                        rhs[q]
-                    };
-                    self.lambda[k] += dl;
-                    [unit[q][0] * dl, unit[q][1] * dl]
-                } else {
-                    [0.0; 2]
+            let stepped = if trees.run[t] {
+                // Cut to the chain, as the measurement is.
+                let (p0, k0) = (chain[0] as usize, links[0].constraint as usize);
+                let (pr, kr) = (p0..p0 + n + 1, k0..k0 + n);
+                let arrays = StepArrays {
+                    w: &p.inv_mass[pr.clone()],
+                    dx: &mut p.disp_x[pr.clone()],
+                    dy: &mut p.disp_y[pr],
+                    lambda: &mut self.lambda[kr.clone()],
+                    stiffness: &self.stiffness[kr],
                 };
-                let i = chain[q] as usize;
-                dx[i] += w[i] * (prev[0] - cur[0]);
-                dy[i] += w[i] * (prev[1] - cur[1]);
-                prev = cur;
+                Self::step_chain::<MODE>(arrays, n, (|q| q, |q| q), sc)
+            } else {
+                let arrays = StepArrays {
+                    w: p.inv_mass,
+                    dx: p.disp_x,
+                    dy: p.disp_y,
+                    lambda: &mut self.lambda,
+                    stiffness: &self.stiffness,
+                };
+                let point = |q: usize| chain[q] as usize;
+                let link = |q: usize| links[q].constraint as usize;
+                Self::step_chain::<MODE>(arrays, n, (point, link), sc)
+            };
+            if !stepped {
+                return false;
             }
         }
         false
+    }
+
+    /// The Newton step of [`lone_chain_newton`](Self::lone_chain_newton) on a measured
+    /// chain (`sc` as [`measure_chain`](Self::measure_chain) left it): eliminate, substitute
+    /// back, and move the points and multipliers of `at`, point `point(q)` and link
+    /// `link(q)` being the chain's `q`-th. Returns `false`, with nothing moved, if a pivot
+    /// vanished or the step is not finite.
+    #[inline(always)]
+    fn step_chain<const MODE: u8>(
+        at: StepArrays<'_>,
+        n: usize,
+        (point, link): (impl Fn(usize) -> usize, impl Fn(usize) -> usize),
+        sc: &mut TreeScratch,
+    ) -> bool {
+        let StepArrays {
+            w,
+            dx,
+            dy,
+            lambda,
+            stiffness,
+        } = at;
+        let (unit, off, lens) = (&mut sc.unit[..n], &mut sc.upper[..n], &sc.len[..n]);
+        let (pivots, rhs) = (&mut sc.diag[..n], &mut sc.rhs[..n]);
+        // Eliminate: each diagonal becomes its inverse pivot, each right-hand side takes
+        // the previous link's share.
+        let mut regular = true;
+        let (mut prev_n, mut prev_inv, mut prev_r) = ([0.0f32; 2], 0.0f32, 0.0f32);
+        for q in 0..n {
+            // The direction: the offset over its length, a division off the chain of
+            // pivots (and 0 / 1 for a dead row).
+            let inv_len = 1.0 / lens[q];
+            let nq = [unit[q][0] * inv_len, unit[q][1] * inv_len];
+            unit[q] = nq;
+            let o = -w[point(q)] * dot(prev_n, nq);
+            let pivot = pivots[q] - o * o * prev_inv;
+            let r = rhs[q] - o * prev_inv * prev_r;
+            regular &= pivot.abs() > f32::MIN_POSITIVE; // false for NaN too
+            let inv = 1.0 / pivot;
+            (off[q], pivots[q], rhs[q]) = (o, inv, r);
+            (prev_n, prev_inv, prev_r) = (nq, inv, r);
+        }
+        if !regular {
+            return false;
+        }
+        let (mut next, mut finite) = (0.0f32, true);
+        for q in (0..n).rev() {
+            let coupling = if q + 1 < n { off[q + 1] * next } else { 0.0 };
+            next = (rhs[q] - coupling) * pivots[q];
+            rhs[q] = next;
+            finite &= next.is_finite();
+        }
+        if !finite {
+            return false;
+        }
+        // Point q takes link q - 1's correction and gives link q's.
+        let mut prev = [0.0f32; 2];
+        for q in 0..=n {
+            let cur = if q < n {
+                let k = link(q);
+                let dl = if MODE == PBD {
+                    stiffness[k] * rhs[q]
+                } else {
+                    rhs[q]
+                };
+                lambda[k] += dl;
+                [unit[q][0] * dl, unit[q][1] * dl]
+            } else {
+                [0.0; 2]
+            };
+            let i = point(q);
+            dx[i] += w[i] * (prev[0] - cur[0]);
+            dy[i] += w[i] * (prev[1] - cur[1]);
+            prev = cur;
+        }
+        true
     }
 
     /// Whether every link of tree `t` has PBD stiffness 1: a rigid PBD tree is stepped
