@@ -1320,7 +1320,7 @@ impl DistanceConstraints {
     /// being `-w (n_(q-1) . n_q)` at the point they share), the second substitutes back and
     /// moves each point once. A chain stops, as the general path does, once it holds, and
     /// is left as it is if a pivot vanished or its step is not finite. Returns whether
-    /// every chain of the group was left measured to hold.
+    /// the group was left so that another call on the same points would change nothing.
     ///
     /// The chains are copied into `rows` first, link `q` of each chain side by side in row
     /// `q`, stepped there in the four lanes of [`F4`] and copied back: the steps then run
@@ -1384,8 +1384,11 @@ impl DistanceConstraints {
         // The lanes that step until they hold: all for XPBD, the rigid chains for PBD (a
         // softer PBD chain takes one step, its stiffness being defined per step).
         let converge = M4::from_bools(rigid);
-        let used = M4::from_bools(n.map(|n| n > 0));
-        let mut held = false;
+        // Left so that a call on the same points would change nothing: every lane stopped
+        // (held, or left as it is, degenerate) before the steps ran out, and none of them
+        // is a soft PBD chain, which takes a step every call.
+        let settles = (n.iter().zip(&rigid)).all(|(&n, &rigid)| n == 0 || rigid);
+        let mut stopped = false;
         for _ in 0..MAX_NEWTON_STEPS {
             let mut holds = converge;
             let mut regular = M4::from_bools([true; 4]);
@@ -1418,7 +1421,7 @@ impl DistanceConstraints {
             }
             active = active & !holds & regular;
             if !active.any() {
-                held = !(used & !holds).any();
+                stopped = true;
                 break;
             }
             let (mut next, mut finite) = (zero, M4::from_bools([true; 4]));
@@ -1460,7 +1463,7 @@ impl DistanceConstraints {
                 }
             }
         }
-        held
+        stopped && settles
     }
 
     /// The measuring pass of [`lone_chain_newton`](Self::lone_chain_newton): every link's
