@@ -1145,8 +1145,9 @@ impl<'a> ChainArrays<'a> {
 struct Direct {
     trees: TreeLayout,
     scratch: TreeScratch,
-    /// Whether every tree held when the last solve left it (measured so, after its last
-    /// step): a solve that follows with no point moved in between would change nothing.
+    /// Whether the last solve left every tree so that a solve that follows, with no point
+    /// moved in between, would change nothing: each measured to hold after its last step,
+    /// or, in lanes, stopped so or left as it is, degenerate; none a soft PBD tree.
     settled: bool,
 }
 
@@ -1256,7 +1257,7 @@ impl DistanceConstraints {
             settled,
         } = &mut *direct;
         let trees = &*trees;
-        // Whether every tree is left measured to hold.
+        // Whether every tree is left so that another solve would change nothing.
         let mut held = true;
         if MODE != SHAKE {
             for group in &trees.chain_groups {
