@@ -8,9 +8,15 @@
 //! sweeps a free ring's links in order, and that order's bias rolls a blob along a floor
 //! with friction). Prints, for every second of simulated time: the mean and worst time per
 //! frame, the deepest penetration of a point into another body, how many points lie inside
-//! another body, and the worst area error of any blob.
+//! another body, the worst area error of any blob, how many points sleep and the fastest
+//! point's speed.
 //!
 //! `cargo run --release --example pile`
+//!
+//! Options, for looking at how the pile comes to rest: `--sleep` lets the world sleep
+//! (`Sleep::default()`), `--damping RATE` damps it (1/s), `--kinetic MU` sets the jelly's
+//! kinetic friction (0.4, against its static 0.5), `--substeps N` and `--iterations N`
+//! set the world's (8 and 2), and `--seconds N` runs it for `N` seconds (10).
 
 use std::time::Instant;
 
@@ -23,8 +29,60 @@ const POINTS: usize = 32;
 const POINT_RADIUS: f32 = 0.02;
 const SPACING: f32 = 0.6;
 
+/// The run's settings (see the module docs).
+struct Options {
+    sleep: bool,
+    damping: f32,
+    kinetic: f32,
+    substeps: u32,
+    iterations: u32,
+    seconds: u32,
+}
+
+/// The settings from the command line, or what is wrong with it.
+fn options() -> Result<Options, String> {
+    let mut o = Options {
+        sleep: false,
+        damping: 0.0,
+        kinetic: 0.4,
+        substeps: WorldConfig::default().substeps,
+        iterations: WorldConfig::default().iterations,
+        seconds: 10,
+    };
+    let mut args = std::env::args().skip(1);
+    while let Some(arg) = args.next() {
+        let mut number = || {
+            (args.next().and_then(|v| v.parse::<f32>().ok()))
+                .ok_or_else(|| format!("{arg} needs a number"))
+        };
+        match arg.as_str() {
+            "--sleep" => o.sleep = true,
+            "--damping" => o.damping = number()?,
+            "--kinetic" => o.kinetic = number()?,
+            "--substeps" => o.substeps = number()? as u32,
+            "--iterations" => o.iterations = number()? as u32,
+            "--seconds" => o.seconds = number()?.clamp(1.0, 3600.0) as u32,
+            _ => return Err(format!("unknown option {arg}")),
+        }
+    }
+    Ok(o)
+}
+
 fn main() -> Result<(), WorldError> {
-    let mut world = World::new(WorldConfig::default())?;
+    let o = match options() {
+        Ok(o) => o,
+        Err(why) => {
+            eprintln!("pile: {why}");
+            std::process::exit(2);
+        }
+    };
+    let mut world = World::new(WorldConfig {
+        damping: Damping::from_rate(o.damping)?,
+        sleep: o.sleep.then(Sleep::default),
+        substeps: o.substeps,
+        iterations: o.iterations,
+        ..WorldConfig::default()
+    })?;
     world.set_profiling(true); // the stats' worst penetration per stage
     let layers = Layers::add(&mut world, Projection::Xpbd)?;
     world.edit_stage(layers.links, |d, _| d.set_solver(LinkSolver::Coloured))?;
@@ -36,7 +94,7 @@ fn main() -> Result<(), WorldError> {
         p.add(Plane::new(vec2(-1.0, 0.0), vec2(width, 0.0))?, walls);
         Ok::<_, WorldError>(())
     })?;
-    let jelly = Material::default().with_friction(0.5, 0.4)?;
+    let jelly = Material::default().with_friction(0.5, o.kinetic)?;
     let mut blobs = Vec::new();
     for k in 0..COLUMNS * ROWS {
         let (column, row) = (k % COLUMNS, k / COLUMNS);
@@ -54,18 +112,37 @@ fn main() -> Result<(), WorldError> {
         "{} blobs of {POINTS} points (r = {RADIUS} m, point radius {POINT_RADIUS} m) dropped into a box {width} m wide",
         blobs.len()
     );
+    let (config, defaults) = (world.config(), WorldConfig::default());
+    let default = config.substeps == defaults.substeps
+        && config.iterations == defaults.iterations
+        && o.damping == 0.0
+        && !o.sleep;
     println!(
-        "at the defaults: {} substeps x {} iterations, 60 Hz, one thread\n",
-        world.config().substeps,
-        world.config().iterations
+        "{}: {} substeps x {} iterations, damping {}/s, sleep {}, 60 Hz, one thread\n",
+        if default {
+            "at the defaults"
+        } else {
+            "settings"
+        },
+        config.substeps,
+        config.iterations,
+        o.damping,
+        if o.sleep { "on" } else { "off" }
     );
     println!(
-        "{:>5} {:>14} {:>14} {:>16} {:>8} {:>14}",
-        "t (s)", "mean frame", "worst frame", "penetration", "inside", "worst area"
+        "{:>5} {:>14} {:>14} {:>16} {:>8} {:>14} {:>7} {:>12}",
+        "t (s)",
+        "mean frame",
+        "worst frame",
+        "penetration",
+        "inside",
+        "worst area",
+        "asleep",
+        "fastest"
     );
     let dt = 1.0 / 60.0;
     let (mut sum, mut worst, mut frames) = (0.0f64, 0.0f64, 0u32);
-    for frame in 1..=600 {
+    for frame in 1..=60 * o.seconds {
         let started = Instant::now();
         world.step(dt)?;
         let took = started.elapsed().as_secs_f64();
@@ -100,14 +177,19 @@ fn main() -> Result<(), WorldError> {
                 (areas.area(points, b.area).expect("a blob's area") / target - 1.0).abs()
             })
             .fold(0.0f32, f32::max);
+        let fastest = (0..points.len())
+            .filter_map(|i| points.velocity(i))
+            .fold(0.0f32, |f, v| f.max(v.norm()));
         println!(
-            "{:>5.0} {:>11.3} ms {:>11.3} ms {:>13.2} mm {:>8} {:>13.4} %",
+            "{:>5.0} {:>11.3} ms {:>11.3} ms {:>13.2} mm {:>8} {:>13.4} % {:>7} {:>8.3} m/s",
             world.time(),
             sum / frames as f64 * 1e3,
             worst * 1e3,
             penetration * 1e3,
             inside,
-            area_error * 100.0
+            area_error * 100.0,
+            world.sleeping_points(),
+            fastest
         );
         (sum, worst, frames) = (0.0, 0.0, 0);
     }
