@@ -134,20 +134,8 @@ fn in_pool(
 /// between sweeps joins a 20 µs sweep too late, and whole measurements then ran at
 /// one-thread speed.
 fn at_hand<R: Send>(pool: &rayon::ThreadPool, work: impl FnOnce() -> R + Send) -> R {
-    use std::sync::atomic::{AtomicBool, Ordering};
-    let done = AtomicBool::new(false);
     let helpers = pool.current_num_threads().saturating_sub(1) as u32;
-    pool.install(|| {
-        let (r, ()) = rayon::join(
-            || {
-                let r = work();
-                done.store(true, Ordering::Release);
-                r
-            },
-            || verlet::parallel::stay_at_hand(&done, helpers),
-        );
-        r
-    })
+    pool.install(|| verlet::parallel::with_helpers(helpers, work))
 }
 
 fn pool(threads: usize) -> rayon::ThreadPool {

@@ -398,8 +398,6 @@ pub struct Bodies {
     /// each (see [`Bodies::reset_touches`]).
     filtering: bool,
     touches: Vec<Touch>,
-    /// Scratch: the contact states of the substep's touched contacts, in order.
-    touched_now: Vec<Touch>,
     sliding: Sliding,
     log: ContactLog,
     pairs: Vec<Touching>,
@@ -446,7 +444,6 @@ impl Default for Bodies {
             live: Vec::new(),
             filtering: true,
             touches: Vec::new(),
-            touched_now: Vec::new(),
             sliding: Sliding::default(),
             log: ContactLog::default(),
             pairs: Vec::new(),
@@ -981,8 +978,8 @@ impl Bodies {
     /// substep to substep. A candidate that does not touch moves no point, so that changes
     /// only the cost, but for a candidate the probe would have dropped and the iterations
     /// brought into contact after all, which is now met. In the settled pile of
-    /// `examples/pile` some 5,080 of 5,083 candidates may at every substep (the candidates
-    /// are the contacts and their neighbouring sides).
+    /// `examples/pile` some 5,080 of 5,083 candidates may at every substep, counted on a
+    /// scratch build (the candidates are the contacts and their neighbouring sides).
     fn reset_touches(&mut self, p: &PointsMut<'_>, first: bool) {
         let filter = first || self.filtering;
         if first {
@@ -1517,12 +1514,10 @@ impl Stage for Bodies {
     }
 
     fn end_substep(&mut self, v: &mut VelocitiesMut<'_>, ctx: &StepContext) {
-        self.touched_now.clear();
         for (l, touch) in self.live.iter().zip(&self.touches) {
             if !l.touched {
                 continue;
             }
-            self.touched_now.push(*touch);
             let j = l.j as usize;
             self.touched[j] = true;
             let (i, a, b) = l.ends();
@@ -1547,16 +1542,17 @@ impl Stage for Bodies {
                 }
             }
         }
-        // What slid and what touched, from the touched contacts alone: the others neither
-        // slid nor touched.
-        self.sliding.update(&self.touched_now);
+        // What slid and what touched, from the touched contacts alone (the others neither
+        // slid nor touched), picked by their records without reading their states.
+        let touched = || {
+            (self.live.iter().zip(&self.touches))
+                .filter(|(l, _)| l.touched)
+                .map(|(_, t)| t)
+        };
+        self.sliding.update(touched());
         let edge_body = &self.edge_body;
-        self.log.end_substep(
-            &self.touched_now,
-            |e| edge_body[e as usize],
-            ctx.dt,
-            ctx.frame_dt,
-        );
+        self.log
+            .end_substep(touched(), |e| edge_body[e as usize], ctx.dt, ctx.frame_dt);
         if ctx.substep + 1 == ctx.substeps {
             self.list_touching();
         }

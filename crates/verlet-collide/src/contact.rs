@@ -319,9 +319,9 @@ impl Sliding {
 
     /// Records the substep just solved: a point some contact of which slid has slid that
     /// much further; any other point grips, and starts again from nothing.
-    pub fn update(&mut self, touches: &[Touch]) {
+    pub fn update<'t>(&mut self, touches: impl IntoIterator<Item = &'t Touch>) {
         self.next.clear();
-        for t in touches.iter().filter(|t| t.slid) {
+        for t in touches.into_iter().filter(|t| t.slid) {
             let i = t.point as usize;
             if self.now[i].is_nan() {
                 self.now[i] = 0.0;
@@ -448,15 +448,15 @@ impl ContactLog {
     /// Ends a substep of `h` s of a step of `frame_dt` s: logs the pairs that touched, each
     /// under the collider `collider` maps its target to, keeping for each point and
     /// collider the deepest entry and the sum of the forces.
-    pub fn end_substep(
+    pub fn end_substep<'t>(
         &mut self,
-        touches: &[Touch],
+        touches: impl IntoIterator<Item = &'t Touch>,
         collider: impl Fn(u32) -> u32,
         h: f32,
         frame_dt: f32,
     ) {
         self.fresh.clear();
-        for t in touches.iter().filter(|t| t.touched()) {
+        for t in touches.into_iter().filter(|t| t.touched()) {
             let c = Contact {
                 point: t.point,
                 collider: collider(t.target),

@@ -409,20 +409,11 @@ impl AreaConstraints {
         }
         self.lambda[k] += dl;
         let share = |q: usize| weights[q] * dl * 0.5 * sign;
-        if let Some(run) = self.polygons.run(k) {
-            let p = points.parts();
-            let (dx, dy) = (&mut p.disp_x[run.clone()], &mut p.disp_y[run]);
-            for q in 0..m {
-                let s = share(q);
-                dx[q] += gy[q] * s;
-                dy[q] += -gx[q] * s;
-            }
-        } else {
-            for (q, &i) in poly.iter().enumerate() {
-                let s = share(q);
-                points.translate(i as usize, Vec2::new(gy[q] * s, -gx[q] * s));
-            }
-        }
+        let run = self.polygons.run(k);
+        translate_polygon(points, run, poly, |q| {
+            let s = share(q);
+            Vec2::new(gy[q] * s, -gx[q] * s)
+        });
     }
 }
 
@@ -488,6 +479,30 @@ fn curve(gx: &[f32], gy: &[f32], weights: &[f32]) -> f32 {
             a.x * b.y - a.y * b.x
         })
         .sum()
+}
+
+/// Moves point `q` of polygon `poly` by `by(q)`: through slices cut to `run` when its
+/// points are that run of indices in order, else one by one.
+#[inline(always)]
+fn translate_polygon(
+    points: &mut PointsMut<'_>,
+    run: Option<std::ops::Range<usize>>,
+    poly: &[u32],
+    by: impl Fn(usize) -> Vec2,
+) {
+    if let Some(run) = run {
+        let p = points.parts();
+        let (dx, dy) = (&mut p.disp_x[run.clone()], &mut p.disp_y[run]);
+        for (q, (dx, dy)) in dx.iter_mut().zip(dy).enumerate() {
+            let by = by(q);
+            *dx += by.x;
+            *dy += by.y;
+        }
+    } else {
+        for (q, &i) in poly.iter().enumerate() {
+            points.translate(i as usize, by(q));
+        }
+    }
 }
 
 /// One coordinate of each point's chord at the start of the substep, from its previous
@@ -648,20 +663,9 @@ impl Stage for AreaConstraints {
                 continue;
             }
             self.lambda[k] += dl;
-            let by = |q: usize| Vec2::new(gx[q], gy[q]) * (weights[q] * dl);
-            if let Some(run) = in_order {
-                let p = points.parts();
-                let (dx, dy) = (&mut p.disp_x[run.clone()], &mut p.disp_y[run]);
-                for q in 0..m {
-                    let by = by(q);
-                    dx[q] += by.x;
-                    dy[q] += by.y;
-                }
-            } else {
-                for (q, &i) in poly.iter().enumerate() {
-                    points.translate(i as usize, by(q));
-                }
-            }
+            translate_polygon(points, in_order, poly, |q| {
+                Vec2::new(gx[q], gy[q]) * (weights[q] * dl)
+            });
         }
     }
 

@@ -58,3 +58,22 @@ pub fn stay_at_hand(done: &std::sync::atomic::AtomicBool, helpers: u32) {
         }
     });
 }
+
+/// Runs `work` on the calling thread with `helpers` threads of the current rayon pool kept
+/// looking for its jobs until it ends ([`stay_at_hand`]), and returns what it returns: how
+/// a world steps on its pool.
+///
+/// ```
+/// let sum: u32 = verlet_core::parallel::with_helpers(1, || (1..=10).sum());
+/// assert_eq!(sum, 55);
+/// ```
+pub fn with_helpers<R: Send>(helpers: u32, work: impl FnOnce() -> R + Send) -> R {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let done = AtomicBool::new(false);
+    let work = || {
+        let r = work();
+        done.store(true, Ordering::Release);
+        r
+    };
+    rayon::join(work, || stay_at_hand(&done, helpers)).0
+}

@@ -1004,14 +1004,7 @@ impl World {
         {
             let threads = self.threads;
             pool.install(|| {
-                let done = std::sync::atomic::AtomicBool::new(false);
-                let step = || {
-                    self.run_step(dt, h, threads);
-                    done.store(true, std::sync::atomic::Ordering::Release);
-                };
-                rayon::join(step, || {
-                    verlet_core::parallel::stay_at_hand(&done, threads - 1)
-                });
+                verlet_core::parallel::with_helpers(threads - 1, || self.run_step(dt, h, threads))
             });
             self.pool = Some(pool);
             return;
