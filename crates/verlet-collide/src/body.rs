@@ -382,6 +382,9 @@ pub struct Bodies {
     candidates: Vec<Candidate>,
     /// Scratch: candidates found inside a closed body, before they join the rest.
     inside: Vec<Candidate>,
+    /// Scratch of the candidates' sort: the sorted pairs, and a count or start per point.
+    sorted: Vec<Candidate>,
+    per_point: Vec<u32>,
     /// Scratch: each thread's candidates, while the edges' queries are shared out.
     #[cfg(feature = "parallel")]
     shards: Vec<Vec<Candidate>>,
@@ -436,6 +439,8 @@ impl Default for Bodies {
             boxes: Vec::new(),
             candidates: Vec::new(),
             inside: Vec::new(),
+            sorted: Vec::new(),
+            per_point: Vec::new(),
             #[cfg(feature = "parallel")]
             shards: Vec::new(),
             materials: Vec::new(),
@@ -799,8 +804,10 @@ impl Bodies {
         for e in 0..edges {
             self.query_edge(p, e, steps, &mut found);
         }
+        // Found edge by edge, in order, so within a point the pairs are in order of edge
+        // already: a counting sort by point leaves them sorted by point and edge.
+        sort_by_point(&mut found, &mut self.sorted, &mut self.per_point, p.len());
         self.candidates = found;
-        self.candidates.sort_unstable_by_key(|c| (c.point, c.edge));
         if self.asleep.any() {
             self.drop_sleeping();
         }
@@ -1273,6 +1280,41 @@ impl Rule {
             || (self.outline == Outline::Open && d == u32::MAX);
         !near
     }
+}
+
+/// Sorts `pairs`, whose points are below `points` and which are in order of edge within
+/// each point, by point and edge: a counting sort by point, stable, through `sorted` and
+/// `per_point` (scratch), in time linear in the pairs and the points.
+fn sort_by_point(
+    pairs: &mut Vec<Candidate>,
+    sorted: &mut Vec<Candidate>,
+    per_point: &mut Vec<u32>,
+    points: usize,
+) {
+    per_point.clear();
+    per_point.resize(points + 1, 0);
+    for c in pairs.iter() {
+        per_point[c.point as usize + 1] += 1;
+    }
+    for k in 1..per_point.len() {
+        per_point[k] += per_point[k - 1];
+    }
+    sorted.clear();
+    sorted.resize(
+        pairs.len(),
+        Candidate {
+            point: 0,
+            edge: 0,
+            body: 0,
+        },
+    );
+    for &c in pairs.iter() {
+        let at = &mut per_point[c.point as usize];
+        sorted[*at as usize] = c;
+        *at += 1;
+    }
+    std::mem::swap(pairs, sorted);
+    debug_assert!(pairs.is_sorted_by_key(|c| (c.point, c.edge)));
 }
 
 /// The side of the line of open edge `a`-`b` point `i` starts the substep on (+1 or -1);
