@@ -516,3 +516,46 @@ fn a_blob_on_the_ground_keeps_its_area_and_its_footing() {
         worst.1 * 1e3
     );
 }
+
+#[test]
+fn a_point_rests_on_a_side_a_hundred_thousand_radii_long() {
+    // A pinned slab 1 km long and 1 m thick, tilted 0.3 rad, and a ball of radius 5 mm
+    // dropped onto its top side 317 m from the origin, where f32 coordinates are 3e-5 m
+    // apart: 2e5 of its radii along the side. The contact test that clears a point
+    // farther than its radius and 0.4 % from a side must not clear it while it touches.
+    let (mut w, l) = world(WorldConfig::default());
+    let (c, s) = (0.3f32.cos(), 0.3f32.sin());
+    let at = |x: f32, y: f32| vec2(c * x - s * y, s * x + c * y);
+    let corners = [(-500.0, -1.0), (500.0, -1.0), (500.0, 0.0), (-500.0, 0.0)];
+    let first = w.points().len();
+    for (x, y) in corners {
+        w.add_point(Point::new(at(x, y)).pinned().with_radius(0.005))
+            .unwrap();
+    }
+    let rough = Material::default().with_friction(1.0, 1.0).unwrap();
+    l.add_body(&mut w, Outline::Closed, first..first + 4, rough)
+        .unwrap();
+    let r = 0.005;
+    let p = w
+        .add_point(Point::new(at(317.0, 0.05)).with_radius(r))
+        .unwrap();
+    l.add_body(&mut w, Outline::Points, p..p + 1, rough)
+        .unwrap();
+    // The ball's height over the top side's line (its outward normal is the tilted +y),
+    // less the two radii, in f64.
+    let gap = |w: &World| {
+        let q = w.points().position(p).unwrap();
+        let (x, y) = (q.x as f64, q.y as f64);
+        -(s as f64) * x + (c as f64) * y - 2.0 * r as f64
+    };
+    let mut deepest = 0.0f64;
+    for _ in 0..120 {
+        w.step(DT).unwrap();
+        deepest = deepest.min(gap(&w));
+    }
+    // It landed (it falls 4.5 cm in about 0.1 s) and stays on the side, in by no more
+    // than a few of the side's round-offs: a contact cleared while touching would let it
+    // sink by 0.4 % of the radius and more each substep, or fall through.
+    assert!(gap(&w).abs() < 1e-4, "at rest on the side: gap {}", gap(&w));
+    assert!(deepest > -1e-4, "deepest {deepest} m into the side");
+}

@@ -137,10 +137,12 @@ pub const PARALLEL_MIN_EDGES: usize = 4096;
 
 /// A closed side meets a point over its middle when the point's signed distance from the
 /// side's line, `s`, is within the contact radius, and elsewhere when the point's distance
-/// is. `|s|` is that distance up to the round-off of forming it, a few parts in 10^7 of
-/// the side's length: a point more than this factor of the radius squared away (the radius
-/// and 0.4 %) is clear of the side, whichever way its contact is formed, for sides up to
-/// thousands of radii long.
+/// is. Both come from the same offset `p - q`, whose round-off (a few parts in 10^7 of
+/// the distance along the side) is shared by `s` across the side and enters the distance
+/// squared only to second order along it: a point more than this factor of the radius
+/// squared away (the radius and 0.4 %) is clear of the side, whichever way its contact is
+/// formed, for sides up to about 10^5 radii long (a 5 mm ball rests on a side of 1 km,
+/// `a_point_rests_on_a_side_a_hundred_thousand_radii_long` in `tests/bodies.rs`).
 const CLEAR: f32 = (1.0 + 1.0 / 256.0) * (1.0 + 1.0 / 256.0);
 
 /// No body: the body of a point no body holds.
