@@ -14,7 +14,8 @@
 //! `cargo run --release --example pile`
 //!
 //! Options, for looking at how the pile comes to rest: `--sleep` lets the world sleep
-//! (`Sleep::default()`), `--damping RATE` damps it (1/s), `--kinetic MU` sets the jelly's
+//! (`Sleep::default()`), `--jitter M` sets how far a point may tremble and still count as
+//! still (m; 0.001, and 0 for the speed alone), `--damping RATE` damps it (1/s), `--kinetic MU` sets the jelly's
 //! kinetic friction (0.4, against its static 0.5), `--substeps N` and `--iterations N`
 //! set the world's (8 and 2), and `--seconds N` runs it for `N` seconds (10).
 
@@ -32,6 +33,7 @@ const SPACING: f32 = 0.6;
 /// The run's settings (see the module docs).
 struct Options {
     sleep: bool,
+    jitter: f32,
     damping: f32,
     kinetic: f32,
     substeps: u32,
@@ -43,6 +45,7 @@ struct Options {
 fn options() -> Result<Options, String> {
     let mut o = Options {
         sleep: false,
+        jitter: Sleep::default().jitter,
         damping: 0.0,
         kinetic: 0.4,
         substeps: WorldConfig::default().substeps,
@@ -57,6 +60,7 @@ fn options() -> Result<Options, String> {
         };
         match arg.as_str() {
             "--sleep" => o.sleep = true,
+            "--jitter" => o.jitter = number()?,
             "--damping" => o.damping = number()?,
             "--kinetic" => o.kinetic = number()?,
             "--substeps" => o.substeps = number()? as u32,
@@ -78,7 +82,10 @@ fn main() -> Result<(), WorldError> {
     };
     let mut world = World::new(WorldConfig {
         damping: Damping::from_rate(o.damping)?,
-        sleep: o.sleep.then(Sleep::default),
+        sleep: o.sleep.then_some(Sleep {
+            jitter: o.jitter,
+            ..Sleep::default()
+        }),
         substeps: o.substeps,
         iterations: o.iterations,
         ..WorldConfig::default()
@@ -127,7 +134,11 @@ fn main() -> Result<(), WorldError> {
         config.substeps,
         config.iterations,
         o.damping,
-        if o.sleep { "on" } else { "off" }
+        if o.sleep {
+            format!("on (jitter {} mm)", o.jitter * 1e3)
+        } else {
+            "off".to_string()
+        }
     );
     println!(
         "{:>5} {:>14} {:>14} {:>16} {:>8} {:>14} {:>7} {:>12}",

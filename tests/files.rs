@@ -303,3 +303,19 @@ fn a_scene_built_from_a_file_matches_the_same_scene_built_in_code() {
     }
     assert_eq!(bits(&loaded.world), bits(&w));
 }
+
+#[test]
+fn a_scenes_sleep_takes_its_jitter_and_defaults_the_rest() {
+    let world = |sleep: &str| {
+        let text = format!(r#"{{ "world": {{ "sleep": {sleep} }} }}"#);
+        file::load_str(&text, &Limits::default()).map(|l| l.world.config().sleep)
+    };
+    assert_eq!(world("{}").unwrap(), Some(verlet::Sleep::default()));
+    let still = world(r#"{ "jitter": 0.002 }"#).unwrap().unwrap();
+    assert_eq!(still.jitter, 0.002);
+    assert_eq!((still.speed, still.time), (0.01, 0.5));
+    assert!(matches!(
+        world(r#"{ "jitter": -1 }"#),
+        Err(SceneError::Invalid { .. })
+    ));
+}

@@ -232,18 +232,17 @@ fn a_sleeping_rope_reports_the_tension_it_held() {
         .map(|i| 9.81 / w.points().inverse_mass(i).unwrap())
         .sum();
 
+    // The tension the top link reports over the step in which the rope fell asleep.
     let mut before = None;
     for step in 0..1200 {
         w.apply_force(blob.start, sway(step)).unwrap();
         w.step(DT).unwrap();
-        let top = w.stage(l.links).unwrap().force(first).unwrap();
         if asleep(&w, rope.points.clone()) {
+            before = Some(w.stage(l.links).unwrap().force(first).unwrap());
             break;
         }
-        before = Some(top);
     }
-    assert!(asleep(&w, rope.points.clone()), "the rope comes to rest");
-    let before = before.unwrap();
+    let before = before.expect("the rope comes to rest");
     assert!(
         (before - weight).abs() < 0.02 * weight,
         "the top link carries the rope's weight: {before} N of {weight} N"
@@ -338,9 +337,12 @@ fn a_user_stage_that_says_what_it_ties_lets_its_points_sleep_apart() {
         fell.is_some(),
         "the bead comes to rest at the bottom and sleeps"
     );
+    // Sleeping stops a swing once it is slower than 0.01 m/s (or within 1 mm of one
+    // place) for half a second: on this wire, where the bead swings at sqrt(g / r) =
+    // 4.4 rad/s, one of at most 2.3 mm each way about the bottom.
     let p = w.points().position(bead).unwrap();
     assert!(
-        (p - vec2(-3.0, 1.5)).norm() < 1e-3,
+        (p - vec2(-3.0, 1.5)).norm() < 2.5e-3,
         "at the bottom of the wire: {p:?}"
     );
     assert!(!asleep(&w, swaying.clone()));
@@ -578,4 +580,138 @@ fn a_tethered_cloth_sleeps_and_a_push_wakes_it_with_its_tethers() {
         let d = (w.points().position(p).unwrap() - w.points().position(a).unwrap()).norm();
         assert!(d <= max * (1.0 + 1e-5), "tether {k}: {d} m of {max} m");
     }
+}
+
+/// A stage that holds one point a distance `amplitude` to one side of `at` and then the
+/// other, a substep each, as a solver that never settles shakes a corner: with 0.05 mm, a
+/// jitter of 0.1 mm at 240 Hz, at 0.048 m/s, with no drift.
+struct Shaker {
+    point: usize,
+    at: Vec2,
+    amplitude: f32,
+}
+
+impl Stage for Shaker {
+    fn name(&self) -> &str {
+        "shaker"
+    }
+    fn has_work(&self) -> bool {
+        true
+    }
+    fn validate(&self, points: usize) -> Result<(), verlet::CoreError> {
+        assert!(self.point < points);
+        Ok(())
+    }
+    /// It ties nothing.
+    fn couple(&self, _: &mut verlet::island::Couplings) -> bool {
+        true
+    }
+    fn solve(&mut self, p: &mut verlet::PointsMut<'_>, ctx: &StepContext) {
+        let side = if ctx.substep.is_multiple_of(2) {
+            1.0
+        } else {
+            -1.0
+        };
+        p.set_position(self.point, self.at + vec2(side * self.amplitude, 0.0));
+    }
+    fn end_substep(&mut self, _: &mut verlet::VelocitiesMut<'_>, _: &StepContext) {}
+    /// It has no state: its settings are its own.
+    fn save_state(&self, _: &mut verlet::snapshot::StateWriter) -> Result<(), verlet::CoreError> {
+        Ok(())
+    }
+    fn load_state(
+        &mut self,
+        _: &mut verlet::snapshot::StateReader<'_>,
+        _: usize,
+    ) -> Result<(), verlet::CoreError> {
+        Ok(())
+    }
+}
+
+/// A shaken rope, a point gliding at 2 cm/s and one at 0.5 cm/s: the rope's points, the
+/// fast point and the slow one.
+fn shaken() -> (World, Range<usize>, usize, usize) {
+    let mut w = World::new(WorldConfig {
+        gravity: vec2(0.0, 0.0),
+        sleep: Some(Sleep::default()),
+        ..Default::default()
+    })
+    .unwrap();
+    let links = w
+        .add_stage(DistanceConstraints::new(Projection::Xpbd))
+        .unwrap();
+    // A rope whose end is shaken: the end moves at 0.048 m/s, far above the sleep speed
+    // (0.01 m/s), but never strays 0.1 mm from one place, well within the jitter (1 mm).
+    let rope = scene::rope(
+        &mut w,
+        links,
+        &RopeSpec::new(vec2(0.0, 0.0), vec2(1.0, 0.0), 10),
+    )
+    .unwrap();
+    let end = rope.points.end - 1;
+    w.add_stage(Shaker {
+        point: end,
+        at: vec2(1.0, 0.0),
+        amplitude: 5e-5,
+    })
+    .unwrap();
+    let fast = w
+        .add_point(Point::new(vec2(0.0, 2.0)).with_velocity(vec2(0.02, 0.0)))
+        .unwrap();
+    let slow = w
+        .add_point(Point::new(vec2(0.0, 3.0)).with_velocity(vec2(0.005, 0.0)))
+        .unwrap();
+    (w, rope.points, fast, slow)
+}
+
+#[test]
+fn a_body_that_jitters_in_place_sleeps_and_one_that_drifts_does_not() {
+    let (mut w, rope, fast, slow) = shaken();
+    let end = rope.end - 1;
+    let mut fastest = 0.0f32;
+    let mut fell = None;
+    for step in 0..120 {
+        w.step(DT).unwrap();
+        if fell.is_none() {
+            fastest = fastest.max(w.points().velocity(end).unwrap().norm());
+        }
+        if fell.is_none() && w.is_point_asleep(end) == Some(true) {
+            fell = Some(step);
+        }
+    }
+    assert!(fastest > 0.04, "the end shakes at {fastest} m/s");
+    let fell = fell.expect("the shaken rope sleeps");
+    // Half a second of jitter, and no more than a step or two to find it still.
+    assert!((29..=32).contains(&fell), "asleep after {fell} steps");
+    assert!(rope.clone().all(|i| w.is_point_asleep(i) == Some(true)));
+    assert_eq!(
+        w.is_point_asleep(fast),
+        Some(false),
+        "a drifting point sleeps"
+    );
+    assert_eq!(w.is_point_asleep(slow), Some(true), "a slow one does not");
+
+    // Where the points were when the clocks started is part of a snapshot: one taken
+    // halfway through the rope's still half second restores to the same sleep.
+    let (mut run, rope, _, _) = shaken();
+    for _ in 0..15 {
+        run.step(DT).unwrap();
+    }
+    let taken = run.snapshot().unwrap();
+    let (mut other, _, _, _) = shaken();
+    other.restore(&taken).unwrap();
+    for step in 15..40 {
+        run.step(DT).unwrap();
+        other.step(DT).unwrap();
+        assert_eq!(
+            other.is_point_asleep(end),
+            run.is_point_asleep(end),
+            "step {step}"
+        );
+        assert_eq!(
+            positions(&other, rope.clone()),
+            positions(&run, rope.clone())
+        );
+    }
+    assert_eq!(run.is_point_asleep(end), Some(true));
 }

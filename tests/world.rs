@@ -501,14 +501,20 @@ fn a_moving_world_never_sleeps() {
 
 #[test]
 fn invalid_sleep_settings_are_rejected() {
-    for (speed, time) in [
-        (-1.0, 0.5),
-        (f32::NAN, 0.5),
-        (0.1, -0.5),
-        (0.1, f32::INFINITY),
+    for (speed, time, jitter) in [
+        (-1.0, 0.5, 0.0),
+        (f32::NAN, 0.5, 0.0),
+        (0.1, -0.5, 0.0),
+        (0.1, f32::INFINITY, 0.0),
+        (0.1, 0.5, -1e-3),
+        (0.1, 0.5, f32::NAN),
     ] {
         let config = WorldConfig {
-            sleep: Some(Sleep { speed, time }),
+            sleep: Some(Sleep {
+                speed,
+                time,
+                jitter,
+            }),
             ..Default::default()
         };
         assert!(matches!(

@@ -105,13 +105,14 @@
 //! then sleeps with it; a body reaching a sleeping one wakes it
 //! ([`Stage::take_disturbed`]), and until it wakes treats it as immovable.
 //!
-//! A pile of area-held blobs may not come to rest while their kinetic friction is below
-//! their static: where a corner of one presses on a side of another, the rigid area pushes
-//! the corner out along its own normal every iteration and the contact pushes it back
-//! along the side's, so the friction the contact must hold sits at the edge of its static
-//! cone, and the contact sticks and slips by a fraction of a millimetre without end.
-//! Equal coefficients let it rest, and more iterations calm it (docs/PERFORMANCE.md,
-//! What is left).
+//! A pile of area-held blobs does not come to a standstill while their kinetic friction is
+//! below their static: where a corner of one presses on a side of another, the rigid area
+//! pushes the corner out along its own normal every iteration and the contact pushes it
+//! back along the side's, so the friction the contact must hold sits at the edge of its
+//! static cone, and the contact sticks and slips by a fraction of a millimetre without
+//! end, at some 0.05 m/s. Such a pile sleeps by the world's jitter rule (a point within
+//! `Sleep::jitter` of one place counts as still at any speed): `examples/pile`, damped,
+//! sleeps whole within its 7th second (docs/PERFORMANCE.md, What is left).
 
 use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
 use verlet_core::math::{cross, try_normalize};

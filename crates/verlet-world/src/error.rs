@@ -29,13 +29,17 @@ pub enum WorldError {
     /// An early-out tolerance was not finite and > 0.
     #[error("tolerance must be finite and > 0 m, got {0}")]
     InvalidTolerance(f32),
-    /// A sleep speed or time was not finite and >= 0.
-    #[error("sleep speed and time must be finite and >= 0, got {speed} m/s for {time} s")]
+    /// A sleep speed, time or jitter was not finite and >= 0.
+    #[error(
+        "sleep speed, time and jitter must be finite and >= 0, got {speed} m/s for {time} s, {jitter} m"
+    )]
     InvalidSleep {
         /// The speed as given (m/s).
         speed: f32,
         /// The time as given (s).
         time: f32,
+        /// The jitter as given (m).
+        jitter: f32,
     },
     /// A thread count was 0, above the limit, or above 1 without the `parallel` feature.
     #[error("threads must be in 1..={max} (1 without the `parallel` feature), got {value}")]

@@ -297,6 +297,8 @@ pub struct SleepSpec {
     pub speed: f32,
     /// s; default 0.5.
     pub time: f32,
+    /// m; default 0.001.
+    pub jitter: f32,
 }
 
 impl Default for SleepSpec {
@@ -305,6 +307,7 @@ impl Default for SleepSpec {
         SleepSpec {
             speed: s.speed,
             time: s.time,
+            jitter: s.jitter,
         }
     }
 }
@@ -1392,6 +1395,7 @@ impl Scene {
         let sleep = w.sleep.map(|s| Sleep {
             speed: s.speed,
             time: s.time,
+            jitter: s.jitter,
         });
         let config = WorldConfig {
             gravity: v(w.gravity),

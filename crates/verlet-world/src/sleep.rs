@@ -23,8 +23,13 @@ pub(crate) struct Islands {
     runs: Vec<Run>,
     /// Points per island.
     size: Vec<u32>,
-    /// How long (s) each island has been still.
+    /// How long (s) each island has been still, and whether its clock is running: whether
+    /// `anchor_x`, `anchor_y` hold where its points were when the clock started.
     still_for: Vec<f32>,
+    anchored: Vec<bool>,
+    /// Per point: where it was when its island's clock started (m).
+    anchor_x: Vec<f32>,
+    anchor_y: Vec<f32>,
     asleep: Vec<bool>,
     /// Per point, whether its island sleeps, and the runs of awake points (what the
     /// integrator goes through); brought up to date by [`Islands::settle`].
@@ -156,17 +161,22 @@ impl Islands {
             }
         }
         let mut still_for = vec![0.0f32; islands];
+        let mut anchored = vec![false; islands];
         let mut asleep = vec![false; islands];
         for k in 0..islands {
             let o = heir[k] as usize;
             if whole[k] && o < self.size.len() && self.size[o] == size[k] {
                 still_for[k] = self.still_for[o];
+                anchored[k] = self.anchored[o];
                 asleep[k] = self.asleep[o];
             }
         }
+        // The points keep their anchors; the new ones are on new islands, not anchored.
+        self.anchor_x.resize(points, 0.0);
+        self.anchor_y.resize(points, 0.0);
 
         let (run_start, runs) = runs_of(&of, islands);
-        self.install(of, run_start, runs, size, still_for, asleep);
+        self.install(of, run_start, runs, size, (still_for, anchored), asleep);
     }
 
     /// Takes the islands' tables and recounts what sleeps.
@@ -176,7 +186,7 @@ impl Islands {
         run_start: Vec<u32>,
         runs: Vec<Run>,
         size: Vec<u32>,
-        still_for: Vec<f32>,
+        (still_for, anchored): (Vec<f32>, Vec<bool>),
         asleep: Vec<bool>,
     ) {
         self.of = of;
@@ -184,6 +194,7 @@ impl Islands {
         self.runs = runs;
         self.size = size;
         self.still_for = still_for;
+        self.anchored = anchored;
         self.asleep = asleep;
         self.recount();
     }
@@ -218,12 +229,16 @@ impl Islands {
         self.pending = true;
     }
 
-    /// Writes the islands (each point's) and their clocks and sleep, for a snapshot.
+    /// Writes the islands (each point's) and their clocks, anchors and sleep, for a
+    /// snapshot.
     pub fn save_state(&self, out: &mut StateWriter) {
         out.bool(self.stale);
         out.bool(self.pending);
         out.u32s(&self.of);
         out.f32s(&self.still_for);
+        out.bools(&self.anchored);
+        out.f32s(&self.anchor_x[..self.of.len()]);
+        out.f32s(&self.anchor_y[..self.of.len()]);
         out.bools(&self.asleep);
     }
 
@@ -247,10 +262,20 @@ impl Islands {
             k < islands
         });
         let mut still_for = vec![0.0; islands];
+        let mut anchored = vec![false; islands];
+        let (mut anchor_x, mut anchor_y) = (vec![0.0; of.len()], vec![0.0; of.len()]);
         let mut asleep = vec![false; islands];
         input.f32s_into("island clocks", &mut still_for)?;
+        input.bools_into("island clocks", &mut anchored)?;
+        input.f32s_into("island anchors", &mut anchor_x)?;
+        input.f32s_into("island anchors", &mut anchor_y)?;
         input.bools_into("island sleep", &mut asleep)?;
-        if !numbered || still_for.iter().any(|t| !(t.is_finite() && *t >= 0.0)) {
+        let finite = |v: &[f32]| v.iter().all(|a| a.is_finite());
+        if !numbered
+            || still_for.iter().any(|t| !(t.is_finite() && *t >= 0.0))
+            || !finite(&anchor_x)
+            || !finite(&anchor_y)
+        {
             return Err(CoreError::BadState {
                 what: "islands".into(),
                 why: "not islands of the world's points".into(),
@@ -262,7 +287,10 @@ impl Islands {
             size[k as usize] += 1;
         }
         self.stale = stale;
-        self.install(of, run_start, runs, size, still_for, asleep);
+        anchor_x.resize(points, 0.0);
+        anchor_y.resize(points, 0.0);
+        (self.anchor_x, self.anchor_y) = (anchor_x, anchor_y);
+        self.install(of, run_start, runs, size, (still_for, anchored), asleep);
         self.pending = pending;
         Ok(())
     }
@@ -270,6 +298,7 @@ impl Islands {
     /// Wakes every island.
     pub fn wake_all(&mut self) {
         self.still_for.fill(0.0);
+        self.anchored.fill(false);
         if self.sleeping > 0 {
             self.asleep.fill(false);
             self.recount();
@@ -284,43 +313,70 @@ impl Islands {
         };
         let k = k as usize;
         self.still_for[k] = 0.0;
+        self.anchored[k] = false;
         self.set_asleep(k, false);
     }
 
     /// After a step of `dt`: advances the clock of every awake island whose points are
-    /// all slower than `sleep.speed`, resets the others, and puts to sleep, at rest, each
-    /// island whose clock reached `sleep.time`.
+    /// all still ([`Sleep`]: slower than `sleep.speed`, or within `sleep.jitter` of where
+    /// they were when the clock started), starts the clock of the others again from where
+    /// their points are now, and puts to sleep, at rest, each island whose clock reached
+    /// `sleep.time`.
     pub fn count_stillness(&mut self, s: PointSlicesMut<'_>, sleep: Sleep, dt: f32) {
-        let limit = sleep.speed * sleep.speed;
+        let slow = sleep.speed * sleep.speed;
+        let near = sleep.jitter * sleep.jitter;
+        let jitter = sleep.jitter > 0.0;
         for k in 0..self.size.len() {
             if self.asleep[k] {
                 continue;
             }
             let runs = &self.runs[self.run_start[k] as usize..self.run_start[k + 1] as usize];
-            // A count rather than a search, so that the loop vectorises; a speed that is
-            // not a number is not still.
+            // A count rather than a search, so that the loops vectorise; a speed or a
+            // distance that is not a number is not still.
+            let count = |r: std::ops::Range<usize>| -> usize {
+                let (vx, vy) = (&s.vx[r.clone()], &s.vy[r.clone()]);
+                if !(jitter && self.anchored[k]) {
+                    return (vx.iter().zip(vy))
+                        .map(|(&x, &y)| usize::from(x * x + y * y <= slow))
+                        .sum();
+                }
+                let (x, y) = (&s.x[r.clone()], &s.y[r.clone()]);
+                let (ax, ay) = (&self.anchor_x[r.clone()], &self.anchor_y[r]);
+                (vx.iter()
+                    .zip(vy)
+                    .zip(x.iter().zip(y))
+                    .zip(ax.iter().zip(ay)))
+                .map(|(((&vx, &vy), (&x, &y)), (&ax, &ay))| {
+                    let (dx, dy) = (x - ax, y - ay);
+                    usize::from((vx * vx + vy * vy <= slow) | (dx * dx + dy * dy <= near))
+                })
+                .sum()
+            };
             let still: usize = runs
                 .iter()
-                .map(|&(a, b)| {
-                    let (a, b) = (a as usize, b as usize);
-                    s.vx[a..b]
-                        .iter()
-                        .zip(&s.vy[a..b])
-                        .map(|(&x, &y)| usize::from(x * x + y * y <= limit))
-                        .sum::<usize>()
-                })
+                .map(|&(a, b)| count(a as usize..b as usize))
                 .sum();
-            let moving = self.size[k] as usize - still;
-            if moving > 0 {
+            if still < self.size[k] as usize {
+                // Moving: the clock starts again, from where the points are now.
                 self.still_for[k] = 0.0;
-                continue;
+                self.anchored[k] = false;
+            } else {
+                self.still_for[k] += dt;
             }
-            self.still_for[k] += dt;
+            if jitter && !self.anchored[k] {
+                for &(a, b) in runs {
+                    let r = a as usize..b as usize;
+                    self.anchor_x[r.clone()].copy_from_slice(&s.x[r.clone()]);
+                    self.anchor_y[r.clone()].copy_from_slice(&s.y[r]);
+                }
+                self.anchored[k] = true;
+            }
             if self.still_for[k] >= sleep.time {
                 for &(a, b) in runs {
                     s.vx[a as usize..b as usize].fill(0.0);
                     s.vy[a as usize..b as usize].fill(0.0);
                 }
+                self.anchored[k] = false;
                 self.set_asleep(k, true);
             }
         }

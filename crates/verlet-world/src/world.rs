@@ -64,9 +64,9 @@ pub struct WorldConfig {
     /// a residual ([`Stage::residual`]) is within this many metres. `None` (the default)
     /// always runs every iteration.
     pub tolerance: Option<f32>,
-    /// Sleeping: when set, each body falls asleep once all its points have stayed slower
-    /// than [`Sleep::speed`] for [`Sleep::time`], and costs nothing until something wakes
-    /// it (see [`World::is_point_asleep`]); a world all of whose bodies sleep does no work
+    /// Sleeping: when set, each body falls asleep once all its points have stayed still
+    /// (slower than [`Sleep::speed`], or within [`Sleep::jitter`] of one place) for
+    /// [`Sleep::time`], and costs nothing until something wakes it (see [`World::is_point_asleep`]); a world all of whose bodies sleep does no work
     /// at all. `None` (the default) never sleeps.
     pub sleep: Option<Sleep>,
     /// The most points the world may hold (default [`DEFAULT_MAX_POINTS`]; at most
@@ -78,8 +78,18 @@ pub struct WorldConfig {
     pub max_points: usize,
 }
 
-/// When a body may fall asleep: every point of it, pinned ones included, slower than
-/// `speed` for `time` on end.
+/// When a body may fall asleep: every point of it, pinned ones included, still for
+/// `time` on end, a point being still while it is slower than `speed` or within `jitter`
+/// of where it was when that time began.
+///
+/// The second test is for bodies a solver leaves trembling: a pile of soft bodies whose
+/// corners stick and slip by a fraction of a millimetre (`examples/pile`, whose fastest
+/// points keep moving at 0.04 to 0.06 m/s once settled) comes to rest to the eye but not
+/// below `speed`. A tremble within `jitter` of one place counts as still however fast it
+/// is; a drift does not, since it leaves that place, unless it is slower than `speed` (or
+/// than `jitter / time`, 2 mm/s at the defaults). A swing wider than `jitter` sleeps only once
+/// it is slow: a bead on a wire (`tests/sleep.rs`) comes to rest within 2.5 mm of the
+/// bottom. `jitter` 0 leaves the speed alone to say.
 ///
 /// A body here is an *island* ([`verlet_core::island`]): the points the stages tie
 /// together. A point in a distance, area or IK constraint is on one island with the other
@@ -102,14 +112,18 @@ pub struct Sleep {
     pub speed: f32,
     /// How long (s, finite and >= 0) every point must stay still before the world sleeps.
     pub time: f32,
+    /// How far (m, finite and >= 0) a point may tremble about one place and still count as
+    /// still, whatever its speed.
+    pub jitter: f32,
 }
 
 impl Default for Sleep {
-    /// 0.01 m/s for 0.5 s.
+    /// 0.01 m/s or 1 mm, for 0.5 s.
     fn default() -> Self {
         Sleep {
             speed: 0.01,
             time: 0.5,
+            jitter: 1e-3,
         }
     }
 }
@@ -148,10 +162,19 @@ impl WorldConfig {
         {
             return Err(WorldError::InvalidTolerance(t));
         }
-        if let Some(Sleep { speed, time }) = self.sleep
-            && !(speed.is_finite() && speed >= 0.0 && time.is_finite() && time >= 0.0)
+        let fine = |v: f32| v.is_finite() && v >= 0.0;
+        if let Some(Sleep {
+            speed,
+            time,
+            jitter,
+        }) = self.sleep
+            && !(fine(speed) && fine(time) && fine(jitter))
         {
-            return Err(WorldError::InvalidSleep { speed, time });
+            return Err(WorldError::InvalidSleep {
+                speed,
+                time,
+                jitter,
+            });
         }
         if !(1..=MAX_ITERATIONS).contains(&self.iterations) {
             return Err(WorldError::InvalidIterations {

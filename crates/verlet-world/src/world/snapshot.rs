@@ -10,8 +10,9 @@ use crate::error::WorldError;
 /// The first bytes of every snapshot.
 const MAGIC: &[u8; 8] = b"VERLETSS";
 /// The format's version; a snapshot of another is refused. Version 2: the contact stages
-/// keep how far each point has slid, not whether it slid.
-const VERSION: u32 = 2;
+/// keep how far each point has slid, not whether it slid. Version 3: sleeping has a
+/// jitter, and the islands keep where their points were when their clocks started.
+const VERSION: u32 = 3;
 
 /// A world's state at one moment, as bytes: [`World::snapshot`] takes it,
 /// [`World::restore`] puts it back, [`Snapshot::to_bytes`] and [`Snapshot::from_bytes`]
@@ -157,6 +158,7 @@ impl World {
         let sleep = c.sleep.unwrap_or_default();
         w.f32(sleep.speed);
         w.f32(sleep.time);
+        w.f32(sleep.jitter);
         w.f64(self.time);
         w.f32(self.last_h);
         w.bool(self.forced);
@@ -208,6 +210,7 @@ impl World {
         let sleep = Some(Sleep {
             speed: r.f32("sleep speed")?,
             time: r.f32("sleep time")?,
+            jitter: r.f32("sleep jitter")?,
         })
         .filter(|_| sleep);
         let config = WorldConfig {
