@@ -266,7 +266,7 @@ impl Islands {
         let (mut anchor_x, mut anchor_y) = (vec![0.0; of.len()], vec![0.0; of.len()]);
         let mut asleep = vec![false; islands];
         input.f32s_into("island clocks", &mut still_for)?;
-        input.bools_into("island clocks", &mut anchored)?;
+        input.bools_into("island anchors", &mut anchored)?;
         input.f32s_into("island anchors", &mut anchor_x)?;
         input.f32s_into("island anchors", &mut anchor_y)?;
         input.bools_into("island sleep", &mut asleep)?;

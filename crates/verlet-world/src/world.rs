@@ -66,8 +66,9 @@ pub struct WorldConfig {
     pub tolerance: Option<f32>,
     /// Sleeping: when set, each body falls asleep once all its points have stayed still
     /// (slower than [`Sleep::speed`], or within [`Sleep::jitter`] of one place) for
-    /// [`Sleep::time`], and costs nothing until something wakes it (see [`World::is_point_asleep`]); a world all of whose bodies sleep does no work
-    /// at all. `None` (the default) never sleeps.
+    /// [`Sleep::time`], and costs nothing until something wakes it (see
+    /// [`World::is_point_asleep`]); a world all of whose bodies sleep does no work at all.
+    /// `None` (the default) never sleeps.
     pub sleep: Option<Sleep>,
     /// The most points the world may hold (default [`DEFAULT_MAX_POINTS`]; at most
     /// [`verlet_core::MAX_POINTS`], which a larger value means). Adding points beyond it,
@@ -87,9 +88,9 @@ pub struct WorldConfig {
 /// points keep moving at 0.04 to 0.06 m/s once settled) comes to rest to the eye but not
 /// below `speed`. A tremble within `jitter` of one place counts as still however fast it
 /// is; a drift does not, since it leaves that place, unless it is slower than `speed` (or
-/// than `jitter / time`, 2 mm/s at the defaults). A swing wider than `jitter` sleeps only once
-/// it is slow: a bead on a wire (`tests/sleep.rs`) comes to rest within 2.5 mm of the
-/// bottom. `jitter` 0 leaves the speed alone to say.
+/// than `jitter / time`, 2 mm/s at the defaults). A swing wider than `jitter` sleeps only
+/// once it is slow: a bead on a wire (`tests/sleep.rs`) comes to rest within 2.5 mm of
+/// the bottom. `jitter` 0 leaves the speed alone to say.
 ///
 /// A body here is an *island* ([`verlet_core::island`]): the points the stages tie
 /// together. A point in a distance, area or IK constraint is on one island with the other
