@@ -15,9 +15,10 @@
 //!
 //! Options, for looking at how the pile comes to rest: `--sleep` lets the world sleep
 //! (`Sleep::default()`), `--jitter M` sets how far a point may tremble and still count as
-//! still (m; 0.001, and 0 for the speed alone), `--damping RATE` damps it (1/s), `--kinetic MU` sets the jelly's
-//! kinetic friction (0.4, against its static 0.5), `--substeps N` and `--iterations N`
-//! set the world's (8 and 2), and `--seconds N` runs it for `N` seconds (10).
+//! still (m; 0.001, and 0 for the speed alone), `--damping RATE` damps it (1/s),
+//! `--kinetic MU` sets the jelly's kinetic friction (0.4, against its static 0.5),
+//! `--substeps N` and `--iterations N` set the world's (8 and 2), and `--seconds N` runs
+//! it for `N` seconds (10).
 
 use std::time::Instant;
 
