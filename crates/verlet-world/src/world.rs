@@ -90,7 +90,9 @@ pub struct WorldConfig {
 /// is; a drift does not, since it leaves that place, unless it is slower than `speed` (or
 /// than `jitter / time`, 2 mm/s at the defaults). A swing wider than `jitter` sleeps only
 /// once it is slow: a bead on a wire (`tests/sleep.rs`) comes to rest within 2.5 mm of
-/// the bottom. `jitter` 0 leaves the speed alone to say.
+/// the bottom. A heap whose bodies sleep earlier may settle a little elsewhere, as each
+/// body that sleeps holds still for the others (`examples/sleep_sweep`). `jitter` 0
+/// leaves the speed alone to say.
 ///
 /// A body here is an *island* ([`verlet_core::island`]): the points the stages tie
 /// together. A point in a distance, area or IK constraint is on one island with the other
