@@ -1002,18 +1002,15 @@ impl Bodies {
             self.touched.clear();
             self.touched.resize(self.candidates.len(), false);
         }
-        self.touches.clear();
         if !filter && self.live.len() == self.candidates.len() {
             // Every candidate live already, as the substep before left them: each one's
-            // contact starts afresh in place.
+            // contact starts afresh in place. Its state is made when it first touches.
             for l in &mut self.live {
-                let (i, a, b) = l.ends();
-                l.side = start_side(p, l.outline, i, a, b);
-                l.t = 0.0;
+                if l.outline == Outline::Open {
+                    let (i, a, b) = l.ends();
+                    l.side = start_side(p, l.outline, i, a, b);
+                }
                 l.touched = false;
-                let edge = self.candidates[l.j as usize].edge;
-                self.touches
-                    .push(Touch::new(l.i, edge, 0.0, self.sliding.get(i)));
             }
             return;
         }
@@ -1042,8 +1039,12 @@ impl Bodies {
             }
             live.w = [i, a, b].map(|k| self.weight(p, k));
             self.live.push(live);
+        }
+        // A slot of contact state for each live candidate, made when it first touches
+        // (`Bodies::resolve`); until then no pass reads it.
+        if self.touches.len() < self.live.len() {
             self.touches
-                .push(Touch::new(c.point, c.edge, 0.0, self.sliding.get(i)));
+                .resize(self.live.len(), Touch::new(0, 0, 0.0, false));
         }
         if first {
             self.filtering = self.live.len() * 8 < self.candidates.len() * 7;
@@ -1102,6 +1103,11 @@ impl Bodies {
         let (sa, sb) = (1.0 - t, t);
         let w = wi + wa * sa * sa + wb * sb * sb;
         let touch = &mut self.touches[k];
+        if !l.touched {
+            // The first touch of the substep: its contact starts afresh.
+            let edge = self.candidates[l.j as usize].edge;
+            *touch = Touch::new(l.i, edge, 0.0, self.sliding.get(i));
+        }
         if w <= 0.0 {
             touch.clear();
             return;
