@@ -91,7 +91,6 @@ fn main() -> Result<(), WorldError> {
         iterations: o.iterations,
         ..WorldConfig::default()
     })?;
-    world.set_profiling(true); // the stats' worst penetration per stage
     let layers = Layers::add(&mut world, Projection::Xpbd)?;
     world.edit_stage(layers.links, |d, _| d.set_solver(LinkSolver::Coloured))?;
     let walls = Material::default().with_friction(0.4, 0.3)?;
@@ -155,6 +154,9 @@ fn main() -> Result<(), WorldError> {
     let dt = 1.0 / 60.0;
     let (mut sum, mut worst, mut frames) = (0.0f64, 0.0f64, 0u32);
     for frame in 1..=60 * o.seconds {
+        // The last frame of each second measures each stage's worst error, for the
+        // penetration printed (off, as by default, for the others).
+        world.set_profiling(frame % 60 == 0);
         let started = Instant::now();
         world.step(dt)?;
         let took = started.elapsed().as_secs_f64();
