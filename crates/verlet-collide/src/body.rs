@@ -53,6 +53,22 @@
 //! shared among the step's threads, each run of edges into a list of its own, joined in
 //! order before the sort: the same bits on any number of threads.
 //!
+//! The edges' queries reach a mean box further than the step needs, and the pairs they
+//! find are kept, with where each point was. A later step whose points have each moved
+//! less than half that extra (in position, in displacement over the substeps left, in
+//! radius) finds its pairs among the kept ones by the same test, without the grid: a
+//! point-to-edge distance changes by at most the point's motion and the larger of its
+//! ends', so no pair can have come into reach from outside them. The few points that
+//! moved further are queried again in the grid (each edge they end, and each of them
+//! against the edges near it), and once more than one point in eight has, the queries are
+//! made afresh. While the points move too fast for that (pairs kept at one step do not
+//! last to the next), the queries keep nothing and reach no further than the step's, until
+//! a step finds the points calm again. Either way the pairs are those the grid would give,
+//! in the same order (`the_kept_pairs_give_the_candidates_a_fresh_query_gives`). In
+//! `examples/pile` the blobs' fall keeps nothing; once the pile has settled (its 6th to
+//! 10th seconds) the queries are made afresh at one step in five (59 of 300, counted on a
+//! scratch build), and the kept pairs serve the rest.
+//!
 //! Each substep then keeps the pairs within reach of touching during it (the contact
 //! radius, the pair's closing motion and the margin), and its iterations resolve those
 //! only.
@@ -124,7 +140,7 @@ use verlet_core::{
 
 use crate::contact::{Contact, ContactLog, Contacts, Sliding, Touch};
 use crate::error::CollideError;
-use crate::grid::Grid;
+use crate::grid::{self, Grid};
 use crate::material::Material;
 use crate::{DEFAULT_MARGIN, DEFAULT_SKIN, check_distance};
 
@@ -390,7 +406,15 @@ pub struct Bodies {
     per_point: Vec<u32>,
     /// Scratch: each thread's candidates, while the edges' queries are shared out.
     #[cfg(feature = "parallel")]
-    shards: Vec<Vec<Candidate>>,
+    shards: Vec<(Vec<Candidate>, Vec<Candidate>)>,
+    /// The pairs of a wider query, kept from step to step while they hold every candidate;
+    /// per point index, whether it has moved too far for them; scratch for the pairs of
+    /// those that have.
+    kept: Kept,
+    moved: Vec<bool>,
+    again: Vec<Candidate>,
+    /// How the last step found its candidates.
+    way: Way,
     /// Per candidate: the material it mixes, whether it touched during the step, and
     /// whether it is the way out of a closed body its point was found inside, far from
     /// every side, at the start of the step.
@@ -441,6 +465,10 @@ impl Default for Bodies {
             grid: Grid::default(),
             boxes: Vec::new(),
             candidates: Vec::new(),
+            kept: Kept::default(),
+            moved: Vec::new(),
+            again: Vec::new(),
+            way: Way::Plain,
             inside: Vec::new(),
             sorted: Vec::new(),
             per_point: Vec::new(),
@@ -476,6 +504,7 @@ impl Bodies {
     /// tested during it.
     pub fn with_margin(mut self, margin: f32) -> Result<Self, CollideError> {
         self.margin = check_distance("contact margin", margin)?;
+        self.kept.forget();
         Ok(self)
     }
 
@@ -484,6 +513,7 @@ impl Bodies {
     /// on it.
     pub fn with_skin(mut self, skin: f32) -> Result<Self, CollideError> {
         self.skin = check_distance("contact skin", skin)?;
+        self.kept.forget();
         Ok(self)
     }
 
@@ -605,6 +635,7 @@ impl Bodies {
         self.outline.push(outline);
         self.material.push(material);
         self.self_collision.push(false);
+        self.kept.forget();
         self.edits
             .touch(self.members[ring].iter().map(|&i| i as usize));
         Ok(body as usize)
@@ -671,6 +702,7 @@ impl Bodies {
     pub fn set_self_collision(&mut self, body: usize, on: bool) -> Result<(), CollideError> {
         self.check(body)?;
         self.self_collision[body] = on;
+        self.kept.forget();
         self.touch(body);
         Ok(())
     }
@@ -775,40 +807,47 @@ impl Bodies {
             widest,
         );
 
+        let wider = KEPT_WIDER * mean;
+        let kept = self.kept.extra > 0.0;
+        let test = if kept { self.kept.extra } else { wider };
+        let moved = self
+            .kept
+            .moved(p, &self.members, steps, test, &mut self.moved);
+        let few = |n: usize| n * KEPT_MOVED <= self.members.len();
+        let can_keep = wider.is_finite() && wider > 0.0;
+        self.way = match moved {
+            Some(n) if kept && few(n) => Way::Kept(n),
+            // Pairs that did not last a step: the points move too fast to keep any.
+            Some(_) if kept && self.kept.young => Way::Plain,
+            Some(_) if kept && can_keep => Way::Wide,
+            // Calm since the step before, which kept none.
+            Some(n) if !kept && few(n) && can_keep => Way::Wide,
+            _ => Way::Plain,
+        };
         let mut found = std::mem::take(&mut self.candidates);
-        let edges = self.edge_a.len();
-        #[cfg(feature = "parallel")]
-        if ctx.threads > 1 && edges >= PARALLEL_MIN_EDGES {
-            // The edges in as many runs as threads, each run's pairs in a list of its own;
-            // the lists are joined in order and sorted, so the pairs are the same bits on
-            // any number of threads.
-            use rayon::prelude::*;
-            let threads = ctx.threads as usize;
-            let mut shards = std::mem::take(&mut self.shards);
-            shards.resize_with(threads, Vec::new);
-            let per = edges.div_ceil(threads);
-            let this = &*self;
-            shards.par_iter_mut().enumerate().for_each(|(m, shard)| {
-                shard.clear();
-                for e in (m * per).min(edges)..((m + 1) * per).min(edges) {
-                    this.query_edge(p, e, steps, shard);
-                }
-            });
-            for shard in &shards {
-                found.extend_from_slice(shard);
-            }
-            self.shards = shards;
-        } else {
-            for e in 0..edges {
-                self.query_edge(p, e, steps, &mut found);
+        match self.way {
+            Way::Plain => self.query_edges(p, ctx, steps, None, &mut found),
+            Way::Wide => self.query_edges(p, ctx, steps, Some(wider), &mut found),
+            Way::Kept(0) => self.keep_reaching(p, steps, None, &mut found),
+            Way::Kept(_) => {
+                // The kept pairs of points that stayed, and the pairs of those that moved
+                // found afresh, merged in order of edge.
+                let mut kept = std::mem::take(&mut self.sorted);
+                kept.clear();
+                self.keep_reaching(p, steps, Some(&self.moved), &mut kept);
+                let mut again = std::mem::take(&mut self.again);
+                again.clear();
+                self.query_moved(p, steps, &mut again);
+                again.sort_unstable_by_key(|c| c.edge);
+                merge_by_edge(&kept, &again, &mut found);
+                (self.sorted, self.again) = (kept, again);
             }
         }
-        #[cfg(not(feature = "parallel"))]
-        for e in 0..edges {
-            self.query_edge(p, e, steps, &mut found);
+        if let Way::Kept(_) = self.way {
+            self.kept.young = false;
         }
-        // Found edge by edge, in order, so within a point the pairs are in order of edge
-        // already: a counting sort by point leaves them sorted by point and edge.
+        // In order of edge, so within a point the pairs are in order of edge already: a
+        // counting sort by point leaves them sorted by point and edge.
         sort_by_point(&mut found, &mut self.sorted, &mut self.per_point, p.len());
         self.candidates = found;
         if self.asleep.any() {
@@ -817,44 +856,233 @@ impl Bodies {
         self.find_inside(p);
     }
 
-    /// Adds to `out` every point that may touch edge `e` before the step ends, `steps`
-    /// substeps from now.
+    /// The pairs of the kept wider query that the step's own query would find, in order
+    /// of edge; with `moved`, only those none of whose points moved too far.
+    fn keep_reaching(
+        &self,
+        p: &PointsMut<'_>,
+        steps: f32,
+        moved: Option<&[bool]>,
+        out: &mut Vec<Candidate>,
+    ) {
+        let pairs = &self.kept.pairs;
+        let mut k = 0;
+        while k < pairs.len() {
+            let e = pairs[k].edge as usize;
+            let run = k..k + pairs[k..]
+                .iter()
+                .take_while(|c| c.edge as usize == e)
+                .count();
+            k = run.end;
+            let (a, b) = (self.edge_a[e] as usize, self.edge_b[e] as usize);
+            if moved.is_some_and(|m| m[a] || m[b]) {
+                continue;
+            }
+            let q = self.edge_query(p, e, 0.0);
+            for &c in &pairs[run] {
+                let i = c.point as usize;
+                if !moved.is_some_and(|m| m[i]) && self.meets(p, i, &q, steps) {
+                    out.push(c);
+                }
+            }
+        }
+    }
+
+    /// Whether the step's query of the edge of `q` finds point `i` (admitted by the
+    /// edge's rule): its box overlaps the query's, it is not pinned to a pinned edge, and
+    /// it is within reach.
+    #[inline(always)]
+    fn meets(&self, p: &PointsMut<'_>, i: usize, q: &EdgeQuery, steps: f32) -> bool {
+        let (at, half) = self.boxes[i];
+        grid::overlaps(at, half, q.lo, q.hi)
+            && !(q.pinned && p.inv_mass(i) <= 0.0)
+            && q.reaches(p, i, steps, 0.0)
+    }
+
+    /// The step's candidates that have a point the kept pairs no longer answer for
+    /// (`self.moved`), found in the grid: each edge with such an end queried whole, and
+    /// each such point against the other edges near it, found by their first ends.
+    fn query_moved(&self, p: &PointsMut<'_>, steps: f32, out: &mut Vec<Candidate>) {
+        let moved = &self.moved;
+        let (body_of, slot, outlines) = (&self.body_of, &self.slot, &self.outline);
+        // How far an edge's query box reaches past its first end's box, at most.
+        let mut span = Vec2::zeros();
+        for (e, (&a, &b)) in self.edge_a.iter().zip(&self.edge_b).enumerate() {
+            let ((ca, ha), (cb, hb)) = (self.boxes[a as usize], self.boxes[b as usize]);
+            span = span.sup(
+                &((cb + hb) - (ca + ha))
+                    .abs()
+                    .sup(&((cb - hb) - (ca - ha)).abs()),
+            );
+            if moved[a as usize] || moved[b as usize] {
+                let q = self.edge_query(p, e, 0.0);
+                let rule = self.rule(e);
+                self.grid.query(q.lo, q.hi, |entry| {
+                    let i = entry.item as usize;
+                    if rule.admits(i, body_of, slot, outlines) && self.meets(p, i, &q, steps) {
+                        out.push(Candidate {
+                            point: i as u32,
+                            edge: e as u32,
+                            body: rule.body,
+                        });
+                    }
+                });
+            }
+        }
+        let slack = self.margin + self.skin;
+        for &i in &self.members {
+            let i = i as usize;
+            if !moved[i] {
+                continue;
+            }
+            let (at, half) = self.boxes[i];
+            // With room for the round-off of the boxes' sums.
+            let far = at.x.abs().max(at.y.abs()) + half.x.max(half.y);
+            let grow = (span + Vec2::new(slack, slack)) * 1.001 + Vec2::repeat(far * 1e-6);
+            self.grid
+                .query(at - half - grow, at + half + grow, |entry| {
+                    // The edge this point is the first end of, if its ends stayed.
+                    let j = entry.item as usize;
+                    let body = body_of[j] as usize;
+                    let e = (self.edge_start[body] + slot[j]) as usize;
+                    if e >= self.edge_start[body + 1] as usize {
+                        return;
+                    }
+                    let (a, b) = (self.edge_a[e] as usize, self.edge_b[e] as usize);
+                    if moved[a] || moved[b] {
+                        return;
+                    }
+                    let rule = self.rule(e);
+                    if rule.admits(i, body_of, slot, outlines)
+                        && self.meets(p, i, &self.edge_query(p, e, 0.0), steps)
+                    {
+                        out.push(Candidate {
+                            point: i as u32,
+                            edge: e as u32,
+                            body: rule.body,
+                        });
+                    }
+                });
+        }
+    }
+
+    /// Queries every edge for the step's candidates, into `found` in order of edge, and
+    /// notes where the points are. With `wider` (m), keeps the pairs of a query that much
+    /// wider too.
+    fn query_edges(
+        &mut self,
+        p: &PointsMut<'_>,
+        ctx: &StepContext,
+        steps: f32,
+        wider: Option<f32>,
+        found: &mut Vec<Candidate>,
+    ) {
+        #[cfg(not(feature = "parallel"))]
+        let _ = ctx;
+        let mut kept = std::mem::take(&mut self.kept.pairs);
+        kept.clear();
+        let edges = self.edge_a.len();
+        #[cfg(feature = "parallel")]
+        if ctx.threads > 1 && edges >= PARALLEL_MIN_EDGES {
+            // The edges in as many runs as threads, each run's pairs in lists of its own,
+            // joined in order: the same bits on any number of threads.
+            use rayon::prelude::*;
+            let threads = ctx.threads as usize;
+            let mut shards = std::mem::take(&mut self.shards);
+            shards.resize_with(threads, Default::default);
+            let per = edges.div_ceil(threads);
+            let this = &*self;
+            shards
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(m, (wide, exact))| {
+                    wide.clear();
+                    exact.clear();
+                    for e in (m * per).min(edges)..((m + 1) * per).min(edges) {
+                        this.query_edge(p, e, steps, wider, wide, exact);
+                    }
+                });
+            for (wide, exact) in &shards {
+                kept.extend_from_slice(wide);
+                found.extend_from_slice(exact);
+            }
+            self.shards = shards;
+        } else {
+            for e in 0..edges {
+                self.query_edge(p, e, steps, wider, &mut kept, found);
+            }
+        }
+        #[cfg(not(feature = "parallel"))]
+        for e in 0..edges {
+            self.query_edge(p, e, steps, wider, &mut kept, found);
+        }
+        self.kept.pairs = kept;
+        self.kept
+            .remember(p, &self.members, steps, wider.unwrap_or(0.0));
+    }
+
+    /// Adds to `found` the points the step's query of edge `e` finds, `steps` substeps
+    /// before the step ends, and with `wider` (m) to `kept` every point that may come
+    /// within that of touching it, whatever the pins.
     #[inline]
-    fn query_edge(&self, p: &PointsMut<'_>, e: usize, steps: f32, out: &mut Vec<Candidate>) {
+    fn query_edge(
+        &self,
+        p: &PointsMut<'_>,
+        e: usize,
+        steps: f32,
+        wider: Option<f32>,
+        kept: &mut Vec<Candidate>,
+        found: &mut Vec<Candidate>,
+    ) {
+        let exact = self.edge_query(p, e, 0.0);
+        let wide = wider.map(|w| (self.edge_query(p, e, w), w));
+        let rule = self.rule(e);
+        let (body_of, slot, outlines) = (&self.body_of, &self.slot, &self.outline);
+        let (lo, hi) = wide
+            .as_ref()
+            .map_or((exact.lo, exact.hi), |(q, _)| (q.lo, q.hi));
+        self.grid.query(lo, hi, |entry| {
+            let i = entry.item as usize;
+            if !rule.admits(i, body_of, slot, outlines) {
+                return;
+            }
+            let c = Candidate {
+                point: i as u32,
+                edge: e as u32,
+                body: rule.body,
+            };
+            if let Some((q, w)) = &wide {
+                if !q.reaches(p, i, steps, *w) {
+                    return;
+                }
+                kept.push(c);
+            }
+            if self.meets(p, i, &exact, steps) {
+                found.push(c);
+            }
+        });
+    }
+
+    /// What a query of edge `e` reads of it, its box grown by `wider` (m) on every side.
+    #[inline(always)]
+    fn edge_query(&self, p: &PointsMut<'_>, e: usize, wider: f32) -> EdgeQuery {
         let slack = self.margin + self.skin;
         let (a, b) = (self.edge_a[e] as usize, self.edge_b[e] as usize);
         let ((ca, ha), (cb, hb)) = (self.boxes[a], self.boxes[b]);
-        let s = Vec2::new(slack, slack);
-        let lo = (ca - ha).inf(&(cb - hb)) - s;
-        let hi = (ca + ha).sup(&(cb + hb)) + s;
-        let rule = self.rule(e);
-        let (ab, da, db) = (p.offset(a, b), p.displacement(a), p.displacement(b));
-        let (ab2, ra) = (ab.norm_squared(), p.radius(a).max(p.radius(b)));
-        let edge_pinned = p.inv_mass(a) <= 0.0 && p.inv_mass(b) <= 0.0;
-        let (body_of, slot, outlines) = (&self.body_of, &self.slot, &self.outline);
-        self.grid.query(lo, hi, |entry| {
-            let i = entry.item as usize;
-            if !rule.admits(i, body_of, slot, outlines) || (edge_pinned && p.inv_mass(i) <= 0.0) {
-                return;
-            }
-            // Close enough, at the speed of the point relative to the edge's ends.
-            let ap = p.offset(a, i);
-            let t = if ab2 > 0.0 {
-                (ap.dot(&ab) / ab2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let di = p.displacement(i);
-            let closing = (di - da).norm_squared().max((di - db).norm_squared());
-            let reach = p.radius(i) + ra + closing.sqrt() * steps + slack;
-            if (ap - ab * t).norm_squared() <= reach * reach {
-                out.push(Candidate {
-                    point: i as u32,
-                    edge: e as u32,
-                    body: rule.body,
-                });
-            }
-        });
+        let s = Vec2::new(slack + wider, slack + wider);
+        let ab = p.offset(a, b);
+        EdgeQuery {
+            a,
+            lo: (ca - ha).inf(&(cb - hb)) - s,
+            hi: (ca + ha).sup(&(cb + hb)) + s,
+            ab,
+            da: p.displacement(a),
+            db: p.displacement(b),
+            ab2: ab.norm_squared(),
+            ra: p.radius(a).max(p.radius(b)),
+            slack,
+            pinned: p.inv_mass(a) <= 0.0 && p.inv_mass(b) <= 0.0,
+        }
     }
 
     /// Which points edge `e` may meet.
@@ -1244,6 +1472,154 @@ impl Bodies {
     }
 }
 
+/// What a query of one edge reads of it, once for all the points it looks at.
+struct EdgeQuery {
+    a: usize,
+    /// The box the query covers.
+    lo: Vec2,
+    hi: Vec2,
+    /// `b - a`, its length squared, the ends' displacements this substep, the larger
+    /// radius of the two, and the stage's margin and skin (m).
+    ab: Vec2,
+    ab2: f32,
+    da: Vec2,
+    db: Vec2,
+    ra: f32,
+    slack: f32,
+    /// Whether both ends are pinned.
+    pinned: bool,
+}
+
+impl EdgeQuery {
+    /// Whether point `i` is close enough to touch the edge before the step ends, `steps`
+    /// substeps from now, at the speed it closes on the edge's ends, with `wider` (m) to
+    /// spare.
+    #[inline(always)]
+    fn reaches(&self, p: &PointsMut<'_>, i: usize, steps: f32, wider: f32) -> bool {
+        let ap = p.offset(self.a, i);
+        let t = if self.ab2 > 0.0 {
+            (ap.dot(&self.ab) / self.ab2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let di = p.displacement(i);
+        let closing = (di - self.da)
+            .norm_squared()
+            .max((di - self.db).norm_squared());
+        let reach = p.radius(i) + self.ra + closing.sqrt() * steps + (self.slack + wider);
+        (ap - self.ab * t).norm_squared() <= reach * reach
+    }
+}
+
+/// How much wider than the step's own the kept query is: this many times the points'
+/// mean box (half its width), about a point radius at rest.
+const KEPT_WIDER: f32 = 1.0;
+
+/// The kept pairs are found again once more than one point in this many has moved too
+/// far for them.
+const KEPT_MOVED: usize = 8;
+
+/// How a step found its candidates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Way {
+    /// Each edge queried in the grid, and nothing kept: the points moved too far since
+    /// the step before.
+    Plain,
+    /// Each edge queried in the grid, and the pairs of a wider query kept.
+    Wide,
+    /// Among the kept pairs, with this many points moved too far for them found in the
+    /// grid again.
+    Kept(usize),
+}
+
+/// The pairs found by a query `extra` (m) wider than a step's own, in every box and every
+/// reach, and where the points were then: a step whose points have each moved (their
+/// position, their displacement times the substeps left, their radius) less than half
+/// that since can find its candidates among these pairs instead of in the grid.
+///
+/// A point-to-edge distance moves by at most the point's motion and the larger of its
+/// ends'; the reach and the boxes by as much through the displacements and radii. So
+/// while every point has moved less than `extra / 2`, a pair the step's query finds was
+/// within `extra` of being found then: it is among the kept pairs, and the step's own
+/// test of each kept pair gives exactly the step's candidates, in the same order.
+#[derive(Debug, Clone, Default)]
+struct Kept {
+    /// In order of edge.
+    pairs: Vec<Candidate>,
+    /// Per point index: its position, displacement and radius then.
+    at: Vec<[f32; 5]>,
+    steps: f32,
+    /// 0 while nothing is kept (`at` is then where the points were at the last step).
+    extra: f32,
+    /// Whether the pairs were found at the last step.
+    young: bool,
+}
+
+impl Kept {
+    /// Which points have moved more than half of `extra` (m), less round-off, since the
+    /// points were noted for a step as long (`moved`, per point index), and how many;
+    /// `None` when they were not.
+    fn moved(
+        &self,
+        p: &PointsMut<'_>,
+        members: &[u32],
+        steps: f32,
+        extra: f32,
+        moved: &mut Vec<bool>,
+    ) -> Option<usize> {
+        if steps != self.steps || self.at.len() != p.len() {
+            return None;
+        }
+        let mut far = 0.0f32;
+        for &i in members {
+            let q = p.position(i as usize);
+            far = far.max(q.x.abs().max(q.y.abs()));
+        }
+        // Half the extra, less what round-off could take: a few parts in 10^7 of the
+        // distances (5 % of the extra is far more) and of the coordinates.
+        let most = 0.45 * extra - far * 1e-6;
+        moved.clear();
+        moved.resize(p.len(), false);
+        let mut count = 0;
+        for &i in members {
+            let i = i as usize;
+            let [x, y, dx, dy, r] = self.at[i];
+            let (q, d) = (p.position(i), p.displacement(i));
+            let m = (q.x - x).abs()
+                + (q.y - y).abs()
+                + steps * ((d.x - dx).abs() + (d.y - dy).abs())
+                + (p.radius(i) - r).abs();
+            // Too far, or not a number.
+            if m.is_nan() || m > most {
+                moved[i] = true;
+                count += 1;
+            }
+        }
+        Some(count)
+    }
+
+    /// Notes where the points are, for pairs found by a query `extra` (m) wider (none
+    /// kept if 0).
+    fn remember(&mut self, p: &PointsMut<'_>, members: &[u32], steps: f32, extra: f32) {
+        self.at.clear();
+        self.at.resize(p.len(), [0.0; 5]);
+        for &i in members {
+            let i = i as usize;
+            let (q, d) = (p.position(i), p.displacement(i));
+            self.at[i] = [q.x, q.y, d.x, d.y, p.radius(i)];
+        }
+        self.steps = steps;
+        self.extra = if extra.is_finite() { extra } else { 0.0 };
+        self.young = self.extra > 0.0;
+    }
+
+    /// Keeps nothing: the bodies, or which points may meet which edges, changed.
+    fn forget(&mut self) {
+        self.extra = 0.0;
+        self.at.clear();
+    }
+}
+
 /// Which points an edge may meet.
 struct Rule {
     body: u32,
@@ -1324,6 +1700,23 @@ fn sort_by_point(
     }
     std::mem::swap(pairs, sorted);
     debug_assert!(pairs.is_sorted_by_key(|c| (c.point, c.edge)));
+}
+
+/// `a` and `b`, each in order of edge, merged in order of edge into `out`.
+fn merge_by_edge(a: &[Candidate], b: &[Candidate], out: &mut Vec<Candidate>) {
+    out.clear();
+    let (mut x, mut y) = (0, 0);
+    while x < a.len() && y < b.len() {
+        if a[x].edge <= b[y].edge {
+            out.push(a[x]);
+            x += 1;
+        } else {
+            out.push(b[y]);
+            y += 1;
+        }
+    }
+    out.extend_from_slice(&a[x..]);
+    out.extend_from_slice(&b[y..]);
 }
 
 /// The side of the line of open edge `a`-`b` point `i` starts the substep on (+1 or -1);
@@ -1639,5 +2032,230 @@ impl Bodies {
         let x = self.representative(c.point);
         let y = self.representative(self.edge_a[c.edge as usize]);
         (x.min(y), x.max(y))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use verlet_core::math::vec2;
+    use verlet_core::{Damping, Mass, Point, Points, integrate};
+
+    /// The candidates found among the kept pairs, with some points moved too far for them
+    /// or none, are those a fresh query finds, in the same order, step after step: rings,
+    /// a rope colliding with itself and loose points thrown together, kicked, teleported,
+    /// pinned, unpinned and resized as they go.
+    #[test]
+    fn the_kept_pairs_give_the_candidates_a_fresh_query_gives() {
+        let mut seed = 11u32;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32
+        };
+        let mut points = Points::new();
+        let mut bodies = Bodies::new();
+        let m = Material::default();
+        // Links that hold the rings' and the rope's shapes, as a distance stage would.
+        let mut links = Vec::new();
+        for k in 0..12 {
+            let c = vec2((k % 4) as f32 * 0.6, (k / 4) as f32 * 0.6);
+            let v = -c * 0.1;
+            let ring: Vec<usize> = (0..12)
+                .map(|j| {
+                    let a = j as f32 / 12.0 * std::f32::consts::TAU;
+                    let at = c + vec2(a.cos(), a.sin()) * 0.25;
+                    points.add(Point::new(at).with_radius(0.02).with_velocity(v))
+                })
+                .collect::<Result<_, _>>()
+                .unwrap();
+            for j in 0..12 {
+                links.push((ring[j], ring[(j + 1) % 12]));
+                links.push((ring[j], ring[(j + 5) % 12]));
+            }
+            bodies.add(&points, Outline::Closed, ring, m).unwrap();
+        }
+        let rope: Vec<usize> = (0..20)
+            .map(|j| {
+                let at = vec2(-0.5 + j as f32 * 0.06, 1.9);
+                points.add(
+                    Point::new(at)
+                        .with_radius(0.02)
+                        .with_velocity(vec2(0.0, -1.0)),
+                )
+            })
+            .collect::<Result<_, _>>()
+            .unwrap();
+        links.extend(rope.windows(2).map(|w| (w[0], w[1])));
+        let rope_body = bodies.add(&points, Outline::Open, rope, m).unwrap();
+        bodies.set_self_collision(rope_body, true).unwrap();
+        for j in 0..10 {
+            let i = points
+                .add(Point::new(vec2(2.2, j as f32 * 0.1)).with_radius(0.03))
+                .unwrap();
+            bodies.add(&points, Outline::Points, [i], m).unwrap();
+        }
+        let n = points.len();
+        let links: Vec<(usize, usize, f32)> = links
+            .into_iter()
+            .map(|(a, b)| {
+                let rest = (points.position(b).unwrap() - points.position(a).unwrap()).norm();
+                (a, b, rest)
+            })
+            .collect();
+
+        let (h, substeps) = (1.0 / 240.0, 4);
+        let ctx = StepContext::new(h, substeps, 2, vec2(0.0, 0.0));
+        let (mut still, mut some, mut wide, mut plain) = (0, 0, 0, 0);
+        let damping = Damping::from_rate(3.0).unwrap();
+        for step in 0..400 {
+            // Kicks, teleports, pins and their release and new radii: many of them for
+            // 150 steps, then fewer from a standstill, so that few points move far.
+            let wild = step < 150;
+            if step == 150 {
+                for j in 0..n {
+                    points.set_velocity(j, vec2(0.0, 0.0)).unwrap();
+                }
+            }
+            let i = (next() * n as f32) as usize % n;
+            match step % 10 {
+                1 | 3 => {
+                    for _ in 0..if wild { 8 } else { 1 } {
+                        let j = (next() * n as f32) as usize % n;
+                        let kick = vec2(next() - 0.5, next() - 0.5) * if wild { 4.0 } else { 3.0 };
+                        points
+                            .set_velocity(j, points.velocity(j).unwrap() + kick)
+                            .unwrap();
+                    }
+                }
+                5 if step % 50 == 5 => {
+                    let at = points.position(i).unwrap() + vec2(next() - 0.5, next() - 0.5);
+                    points.set_position(i, at).unwrap();
+                }
+                7 => {
+                    let mass = if next() < 0.5 {
+                        Mass::Pinned
+                    } else {
+                        Mass::Dynamic(1.0)
+                    };
+                    points.set_mass(i, mass).unwrap();
+                }
+                9 => points.set_radius(i, 0.01 + 0.03 * next()).unwrap(),
+                _ => {}
+            }
+            for s in 0..substeps {
+                let prev = if step == 0 && s == 0 { 0.0 } else { h };
+                integrate::predict(&mut points, h, prev, ctx.gravity, damping);
+                let mut view = PointsMut::from_slices(points.slices_mut());
+                if s == 0 {
+                    let mut alone = bodies.clone();
+                    alone.kept.forget();
+                    alone.begin_substep(&mut view, &ctx);
+                    bodies.begin_substep(&mut view, &ctx);
+                    match bodies.way {
+                        Way::Kept(0) => still += 1,
+                        Way::Kept(_) => some += 1,
+                        Way::Wide => wide += 1,
+                        Way::Plain => plain += 1,
+                    }
+                    assert_eq!(bodies.candidates, alone.candidates, "step {step}");
+                    assert_eq!(bodies.exit, alone.exit, "step {step}");
+                } else {
+                    bodies.begin_substep(&mut view, &ctx.at(s, 0));
+                }
+                for k in 0..2 {
+                    for &(a, b, rest) in &links {
+                        let (d, w) = (view.offset(a, b), view.inv_mass(a) + view.inv_mass(b));
+                        let len = d.norm();
+                        if w > 0.0 && len > 0.0 {
+                            let fix = d * ((len - rest) / (len * w));
+                            view.translate(a, fix * view.inv_mass(a));
+                            view.translate(b, fix * -view.inv_mass(b));
+                        }
+                    }
+                    bodies.solve(&mut view, &ctx.at(s, k));
+                }
+                integrate::commit(&mut points, h);
+                let mut v = VelocitiesMut::from_slices(points.slices_mut());
+                bodies.end_substep(&mut v, &ctx.at(s, 1));
+            }
+        }
+        // Each way of finding them was taken: all the kept pairs standing (rare here),
+        // some points found again, the pairs kept anew, and nothing kept.
+        let ways = [still, some, wide, plain];
+        assert!(still > 0 && ways[1..].iter().all(|&n| n > 20), "{ways:?}");
+    }
+
+    /// Each kind of motion the kept pairs must notice, on two loose points just beyond the
+    /// kept query's reach (and twenty more far off, so that two moved points do not send
+    /// the stage back to the grid): one speeding up in place, one growing, and the two
+    /// moved towards each other, each by less than the extra reach. Each brings the pair
+    /// into reach, and each is found.
+    #[test]
+    fn the_kept_pairs_notice_a_speed_a_radius_and_a_move() {
+        let r = 0.02;
+        let mut points = Points::new();
+        let mut bodies = Bodies::new();
+        for k in 0..22 {
+            let at = if k < 2 {
+                vec2(0.0, 0.0)
+            } else {
+                vec2(k as f32, 10.0)
+            };
+            let i = points.add(Point::new(at).with_radius(r)).unwrap();
+            bodies
+                .add(&points, Outline::Points, [i], Material::default())
+                .unwrap();
+        }
+        let (h, substeps) = (1.0 / 240.0, 4);
+        let ctx = StepContext::new(h, substeps, 1, vec2(0.0, 0.0));
+        // The kept query reaches a mean box (here the radius) beyond the step's.
+        let extra = KEPT_WIDER * r;
+        let reach = 2.0 * r + DEFAULT_MARGIN + DEFAULT_SKIN;
+        points
+            .set_position(1, vec2(reach + extra + 0.002, 0.0))
+            .unwrap();
+        let find = |points: &mut Points, bodies: &mut Bodies| {
+            integrate::predict(points, h, h, ctx.gravity, Damping::NONE);
+            let mut view = PointsMut::from_slices(points.slices_mut());
+            let mut alone = bodies.clone();
+            alone.kept.forget();
+            alone.begin_substep(&mut view, &ctx);
+            bodies.begin_substep(&mut view, &ctx);
+            (bodies.candidates.clone(), alone.candidates.clone())
+        };
+        // The first step has nothing to go by; the second, calm, keeps the pairs.
+        for way in [Way::Plain, Way::Wide] {
+            let (kept, alone) = find(&mut points, &mut bodies);
+            assert!(kept.is_empty() && alone.is_empty(), "{kept:?}");
+            assert_eq!(bodies.way, way);
+        }
+        assert!(
+            (bodies.kept.extra - extra).abs() < 1e-6,
+            "{}",
+            bodies.kept.extra
+        );
+        let speed = 0.4 * extra / h;
+        for what in ["speed", "radius", "move"] {
+            let (mut points, mut bodies) = (points.clone(), bodies.clone());
+            match what {
+                "speed" => points.set_velocity(0, vec2(speed, 0.0)).unwrap(),
+                "radius" => points.set_radius(0, r + 1.5 * extra).unwrap(),
+                _ => {
+                    let b = points.position(1).unwrap();
+                    points.set_position(0, vec2(0.6 * extra, 0.0)).unwrap();
+                    points.set_position(1, b - vec2(0.6 * extra, 0.0)).unwrap();
+                }
+            }
+            let (kept, alone) = find(&mut points, &mut bodies);
+            assert_eq!(
+                bodies.way,
+                Way::Kept(if what == "move" { 2 } else { 1 }),
+                "{what}"
+            );
+            assert_eq!(alone.len(), 1, "{what}: {alone:?}");
+            assert_eq!(kept, alone, "{what}");
+        }
     }
 }

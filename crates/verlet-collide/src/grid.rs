@@ -51,11 +51,20 @@ pub(crate) struct Entry {
 impl Entry {
     #[inline]
     fn overlaps(&self, lo: Vec2, hi: Vec2) -> bool {
-        self.x + self.hx >= lo.x
-            && self.x - self.hx <= hi.x
-            && self.y + self.hy >= lo.y
-            && self.y - self.hy <= hi.y
+        overlaps(
+            Vec2::new(self.x, self.y),
+            Vec2::new(self.hx, self.hy),
+            lo,
+            hi,
+        )
     }
+}
+
+/// Whether the box of centre `at` and half-extents `half` overlaps the box `lo..hi`: the
+/// test of [`Grid::query`].
+#[inline(always)]
+pub(crate) fn overlaps(at: Vec2, half: Vec2, lo: Vec2, hi: Vec2) -> bool {
+    at.x + half.x >= lo.x && at.x - half.x <= hi.x && at.y + half.y >= lo.y && at.y - half.y <= hi.y
 }
 
 #[inline]
