@@ -300,30 +300,33 @@ impl Probe {
     }
 }
 
-/// Relative positions and radii, from the solver's view or from committed slices.
+/// Relative positions, from the solver's view or from committed slices.
 trait Geometry {
-    /// `position(to) - position(from)`.
-    fn rel(&self, from: usize, to: usize) -> Vec2;
+    /// `position(to) - position(from)` for each of `to`.
+    fn rel(&self, from: usize, to: [usize; 2]) -> [Vec2; 2];
 }
 
 impl Geometry for PointsMut<'_> {
     #[inline(always)]
-    fn rel(&self, from: usize, to: usize) -> Vec2 {
-        self.offset(from, to)
+    fn rel(&self, from: usize, to: [usize; 2]) -> [Vec2; 2] {
+        self.offsets(from, to)
     }
 }
 
 impl Geometry for PointSlices<'_> {
     #[inline(always)]
-    fn rel(&self, from: usize, to: usize) -> Vec2 {
-        Vec2::new(self.x[to] - self.x[from], self.y[to] - self.y[from])
+    fn rel(&self, from: usize, to: [usize; 2]) -> [Vec2; 2] {
+        let ([t, u], f) = (to, from);
+        [
+            Vec2::new(self.x[t] - self.x[f], self.y[t] - self.y[f]),
+            Vec2::new(self.x[u] - self.x[f], self.y[u] - self.y[f]),
+        ]
     }
 }
 
 #[inline(always)]
 fn probe(g: &impl Geometry, i: usize, a: usize, b: usize) -> Probe {
-    let ab = g.rel(a, b);
-    let ap = g.rel(a, i);
+    let [ab, ap] = g.rel(a, [b, i]);
     let l2 = ab.norm_squared();
     let t = if l2 > 0.0 {
         (ap.dot(&ab) / l2).clamp(0.0, 1.0)
@@ -1340,18 +1343,28 @@ impl Bodies {
             touch.clear();
             return;
         }
-        let rel = p.displacement(i) - (p.displacement(a) * sa + p.displacement(b) * sb);
+        // The three points' displacements, checked in range once.
+        let parts = p.parts();
+        let n = parts.disp_x.len();
+        let (dx, dy) = (&mut parts.disp_x[..n], &mut parts.disp_y[..n]);
+        assert!(i < n && a < n && b < n, "a contact's point out of range");
+        let at = |dx: &[f32], dy: &[f32], k: usize| Vec2::new(dx[k], dy[k]);
+        let rel = at(dx, dy, i) - (at(dx, dy, a) * sa + at(dx, dy, b) * sb);
         touch.weight = w;
         touch.record(normal, depth, normal.dot(&rel), inv_dt);
         l.touched = touch.touched();
         if depth > 0.0 {
             let fix = touch.correction(normal, depth, rel, material) / w;
-            p.translate(i, fix * wi);
+            let mut translate = |k: usize, d: Vec2| {
+                dx[k] += d.x;
+                dy[k] += d.y;
+            };
+            translate(i, fix * wi);
             if a == b {
-                p.translate(a, fix * -wa);
+                translate(a, fix * -wa);
             } else {
-                p.translate(a, fix * (-wa * sa));
-                p.translate(b, fix * (-wb * sb));
+                translate(a, fix * (-wa * sa));
+                translate(b, fix * (-wb * sb));
             }
         }
     }

@@ -903,6 +903,32 @@ impl<'a> PointsMut<'a> {
         )
     }
 
+    /// [`offset`](Self::offset) from `from` to each of `to`, the same bits, with one
+    /// bounds check for the three points instead of one for each of their sixteen reads:
+    /// for a loop that measures a point against an edge many times a substep.
+    ///
+    /// # Panics
+    ///
+    /// If any of the points is out of range, as `offset` does.
+    #[inline(always)]
+    pub fn offsets(&self, from: usize, to: [usize; 2]) -> [Vec2; 2] {
+        let n = self.start_x.len();
+        let (sx, sy) = (&self.start_x[..n], &self.start_y[..n]);
+        let (dx, dy) = (&self.disp_x[..n], &self.disp_y[..n]);
+        let ([t, u], f) = (to, from);
+        assert!(f < n && t < n && u < n, "a point out of range");
+        [
+            Vec2::new(
+                (sx[t] - sx[f]) + (dx[t] - dx[f]),
+                (sy[t] - sy[f]) + (dy[t] - dy[f]),
+            ),
+            Vec2::new(
+                (sx[u] - sx[f]) + (dx[u] - dx[f]),
+                (sy[u] - sy[f]) + (dy[u] - dy[f]),
+            ),
+        ]
+    }
+
     /// `start(to) - start(from)`: the vector between two points at the start of the
     /// substep, the commit residuals included so it is exact far from the origin too.
     #[inline(always)]
