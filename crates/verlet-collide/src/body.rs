@@ -431,6 +431,10 @@ pub struct Bodies {
     /// each (see [`Bodies::reset_touches`]).
     filtering: bool,
     touches: Vec<Touch>,
+    /// The live contacts that touched in this substep, once listed after its iterations
+    /// (`touched_listed`), for the passes that visit them alone.
+    touched_now: Vec<u32>,
+    touched_listed: bool,
     sliding: Sliding,
     log: ContactLog,
     pairs: Vec<Touching>,
@@ -483,6 +487,8 @@ impl Default for Bodies {
             live: Vec::new(),
             filtering: true,
             touches: Vec::new(),
+            touched_now: Vec::new(),
+            touched_listed: false,
             sliding: Sliding::default(),
             log: ContactLog::default(),
             pairs: Vec::new(),
@@ -1282,6 +1288,17 @@ impl Bodies {
         }
     }
 
+    /// Lists the live contacts that touched in this substep, in order, if the substep's
+    /// iterations have not been listed yet.
+    fn list_touched(&mut self) {
+        if !self.touched_listed {
+            self.touched_now.clear();
+            let touched = self.live.iter().enumerate().filter(|(_, l)| l.touched);
+            self.touched_now.extend(touched.map(|(k, _)| k as u32));
+            self.touched_listed = true;
+        }
+    }
+
     /// Whether candidate `l` may touch during this substep: the points are where the
     /// substep's motion takes them, so it may if they are within the contact radius and
     /// the margin of each other, or the point is behind the edge.
@@ -1776,13 +1793,12 @@ impl Stage for Bodies {
         let mut mark = std::mem::take(&mut self.held_mark);
         mark.resize(self.body_of.len().div_ceil(64), 0);
         let (mut lo, mut hi) = (usize::MAX, 0);
-        for l in &self.live {
-            if l.touched {
-                let (i, a, b) = l.ends();
-                for p in [i, a, b] {
-                    mark[p / 64] |= 1 << (p % 64);
-                    (lo, hi) = (lo.min(p), hi.max(p));
-                }
+        self.list_touched();
+        for &k in &self.touched_now {
+            let (i, a, b) = self.live[k as usize].ends();
+            for p in [i, a, b] {
+                mark[p / 64] |= 1 << (p % 64);
+                (lo, hi) = (lo.min(p), hi.max(p));
             }
         }
         for (k, word) in mark.iter_mut().enumerate().take(hi / 64 + 1).skip(lo / 64) {
@@ -1951,6 +1967,7 @@ impl Stage for Bodies {
             self.body_of.resize(points.len(), NONE);
             self.slot.resize(points.len(), 0);
         }
+        self.touched_listed = false;
         let first = ctx.substep == 0 || self.touched.len() != self.candidates.len();
         if first {
             self.find_candidates(points, ctx);
@@ -1963,6 +1980,7 @@ impl Stage for Bodies {
     /// drives a ring's skin around in that order, as the points it moves first are pushed
     /// again by those it moves after.
     fn solve(&mut self, points: &mut PointsMut<'_>, ctx: &StepContext) {
+        self.touched_listed = false;
         let n = self.live.len();
         let backward = (ctx.substep * ctx.iterations + ctx.iteration) % 2 == 1;
         for step in 0..n {
@@ -1971,10 +1989,9 @@ impl Stage for Bodies {
     }
 
     fn end_substep(&mut self, v: &mut VelocitiesMut<'_>, ctx: &StepContext) {
-        for (l, touch) in self.live.iter().zip(&self.touches) {
-            if !l.touched {
-                continue;
-            }
+        self.list_touched();
+        for &k in &self.touched_now {
+            let (l, touch) = (&self.live[k as usize], &self.touches[k as usize]);
             let j = l.j as usize;
             self.touched[j] = true;
             let (i, a, b) = l.ends();
@@ -2000,12 +2017,8 @@ impl Stage for Bodies {
             }
         }
         // What slid and what touched, from the touched contacts alone (the others neither
-        // slid nor touched), picked by their records without reading their states.
-        let touched = || {
-            (self.live.iter().zip(&self.touches))
-                .filter(|(l, _)| l.touched)
-                .map(|(_, t)| t)
-        };
+        // slid nor touched).
+        let touched = || self.touched_now.iter().map(|&k| &self.touches[k as usize]);
         self.sliding.update(touched());
         let edge_body = &self.edge_body;
         self.log
