@@ -53,21 +53,19 @@
 //! shared among the step's threads, each run of edges into a list of its own, joined in
 //! order before the sort: the same bits on any number of threads.
 //!
-//! The edges' queries reach a mean box further than the step needs, and the pairs they
-//! find are kept, with where each point was. A later step whose points have each moved
-//! less than half that extra (in position, in displacement over the substeps left, in
-//! radius) finds its pairs among the kept ones by the same test, without the grid: a
-//! point-to-edge distance changes by at most the point's motion and the larger of its
-//! ends', so no pair can have come into reach from outside them. The few points that
-//! moved further are queried again in the grid (each edge they end, and each of them
-//! against the edges near it), and once more than one point in eight has, the queries are
-//! made afresh. While the points move too fast for that (pairs kept at one step do not
-//! last to the next), the queries keep nothing and reach no further than the step's, until
-//! a step finds the points calm again. Either way the pairs are those the grid would give,
-//! in the same order (`the_kept_pairs_give_the_candidates_a_fresh_query_gives`). In
-//! `examples/pile` the blobs' fall keeps nothing; once the pile has settled (its 6th to
-//! 10th seconds) the queries are made afresh at one step in five (59 of 300, counted on a
-//! scratch build), and the kept pairs serve the rest.
+//! The edges' queries reach half again a mean box further than the step needs, and the
+//! pairs they find are kept, with where each point was. A later step whose points have
+//! each moved less than a third of that extra (in position, in displacement over the
+//! substeps left, in radius) finds its pairs among the kept ones by the same test,
+//! without the grid: a pair's distance less its reach changes by at most the motions of
+//! its three points, so no pair can have come into reach from outside them. The few
+//! points that moved further are queried again in the grid (each edge they end, and each
+//! of them against the edges near it), and once more than one point in eight has, the
+//! queries are made afresh. While the points move too fast for that (pairs kept at one
+//! step do not last to the next), the queries keep nothing and reach no further than the
+//! step's, until a step finds the points calm again. Either way the pairs are those the
+//! grid would give, in the same order
+//! (`the_kept_pairs_give_the_candidates_a_fresh_query_gives` and the tests after it).
 //!
 //! Each substep then keeps the pairs within reach of touching during it (the contact
 //! radius, the pair's closing motion and the margin), and its iterations resolve those
@@ -918,11 +916,9 @@ impl Bodies {
         let mut span = Vec2::zeros();
         for (e, (&a, &b)) in self.edge_a.iter().zip(&self.edge_b).enumerate() {
             let ((ca, ha), (cb, hb)) = (self.boxes[a as usize], self.boxes[b as usize]);
-            span = span.sup(
-                &((cb + hb) - (ca + ha))
-                    .abs()
-                    .sup(&((cb - hb) - (ca - ha)).abs()),
-            );
+            // Coordinate by coordinate with `f32::max`, which passes over a NaN box.
+            let (hi, lo) = (((cb + hb) - (ca + ha)).abs(), ((cb - hb) - (ca - ha)).abs());
+            span = Vec2::new(span.x.max(hi.x).max(lo.x), span.y.max(hi.y).max(lo.y));
             if moved[a as usize] || moved[b as usize] {
                 let q = self.edge_query(p, e, 0.0);
                 let rule = self.rule(e);
@@ -1216,8 +1212,8 @@ impl Bodies {
         });
     }
 
-    /// Starts every candidate's contact afresh for a substep, and lists those that may
-    /// touch during it.
+    /// Starts every candidate's contact afresh for a substep (its state is made when it
+    /// first touches, in [`Bodies::resolve`]), and lists those that may touch during it.
     ///
     /// Whether a candidate may is a probe of its points, as dear as an iteration's test of
     /// it. The first substep of a step asks it of each candidate; when 7 in 8 or more may,
@@ -1542,8 +1538,8 @@ impl EdgeQuery {
 }
 
 /// How much wider than the step's own the kept query is: this many times the points'
-/// mean box (half its width), about a point radius at rest.
-const KEPT_WIDER: f32 = 1.0;
+/// mean box (half its width), at rest half again a point's radius.
+const KEPT_WIDER: f32 = 1.5;
 
 /// The kept pairs are found again once more than one point in this many has moved too
 /// far for them.
@@ -1564,12 +1560,15 @@ enum Way {
 
 /// The pairs found by a query `extra` (m) wider than a step's own, in every box and every
 /// reach, and where the points were then: a step whose points have each moved (their
-/// position, their displacement times the substeps left, their radius) less than half
-/// that since can find its candidates among these pairs instead of in the grid.
+/// position, their displacement times the substeps left, their radius) less than a third
+/// of that since can find its candidates among these pairs instead of in the grid.
 ///
-/// A point-to-edge distance moves by at most the point's motion and the larger of its
-/// ends'; the reach and the boxes by as much through the displacements and radii. So
-/// while every point has moved less than `extra / 2`, a pair the step's query finds was
+/// A pair's distance less its reach moves by at most the point's motion and, for each of
+/// the edge's three terms (the distance to the segment, the larger radius of the ends,
+/// the faster closing on an end), the larger of the two ends' changes in it, which the
+/// two ends' motions together bound: a third of the extra for each of the three points
+/// keeps it within the extra. A box's face is a bound over one coordinate, which moves
+/// by no more than the larger of its ends' motions. So a pair the step's query finds was
 /// within `extra` of being found then: it is among the kept pairs, and the step's own
 /// test of each kept pair gives exactly the step's candidates, in the same order.
 #[derive(Debug, Clone, Default)]
@@ -1605,9 +1604,9 @@ impl Kept {
             let q = p.position(i as usize);
             far = far.max(q.x.abs().max(q.y.abs()));
         }
-        // Half the extra, less what round-off could take: a few parts in 10^7 of the
-        // distances (5 % of the extra is far more) and of the coordinates.
-        let most = 0.45 * extra - far * 1e-6;
+        // A third of the extra, less what round-off could take: a few parts in 10^7 of
+        // the distances (a tenth of the third is far more) and of the coordinates.
+        let most = 0.3 * extra - far * 1e-6;
         moved.clear();
         moved.resize(p.len(), false);
         let mut count = 0;
@@ -2214,16 +2213,17 @@ mod tests {
     }
 
     /// Each kind of motion the kept pairs must notice, on two loose points just beyond the
-    /// kept query's reach (and twenty more far off, so that two moved points do not send
-    /// the stage back to the grid): one speeding up in place, one growing, and the two
-    /// moved towards each other, each by less than the extra reach. Each brings the pair
-    /// into reach, and each is found.
+    /// kept query's reach (and thirty more far off, so that the moved points do not send
+    /// the stage back to the grid): one speeding up nearly in place (its position moves
+    /// by less than the extra, its reach over the substeps by more), one growing, the two
+    /// moved towards each other by less than the extra each, and the speed again with a
+    /// point far off gone to NaN. Each brings the pair into reach, and each is found.
     #[test]
     fn the_kept_pairs_notice_a_speed_a_radius_and_a_move() {
         let r = 0.02;
         let mut points = Points::new();
         let mut bodies = Bodies::new();
-        for k in 0..22 {
+        for k in 0..32 {
             let at = if k < 2 {
                 vec2(0.0, 0.0)
             } else {
@@ -2263,25 +2263,176 @@ mod tests {
             bodies.kept.extra
         );
         let speed = 0.4 * extra / h;
-        for what in ["speed", "radius", "move"] {
+        for what in ["speed", "radius", "move", "NaN"] {
             let (mut points, mut bodies) = (points.clone(), bodies.clone());
             match what {
                 "speed" => points.set_velocity(0, vec2(speed, 0.0)).unwrap(),
                 "radius" => points.set_radius(0, r + 1.5 * extra).unwrap(),
-                _ => {
+                "move" => {
                     let b = points.position(1).unwrap();
                     points.set_position(0, vec2(0.6 * extra, 0.0)).unwrap();
                     points.set_position(1, b - vec2(0.6 * extra, 0.0)).unwrap();
                 }
+                _ => {
+                    // The speed again, and the last edge gone to NaN: the moved point's
+                    // query of the edges near it passes over that edge.
+                    points.set_velocity(0, vec2(speed, 0.0)).unwrap();
+                    points.slices_mut().x[31] = f32::NAN;
+                }
             }
             let (kept, alone) = find(&mut points, &mut bodies);
-            assert_eq!(
-                bodies.way,
-                Way::Kept(if what == "move" { 2 } else { 1 }),
-                "{what}"
-            );
+            let moved = if matches!(what, "move" | "NaN") { 2 } else { 1 };
+            assert_eq!(bodies.way, Way::Kept(moved), "{what}");
             assert_eq!(alone.len(), 1, "{what}: {alone:?}");
             assert_eq!(kept, alone, "{what}");
         }
+    }
+
+    /// The bound of the kept pairs, tried on one point and one edge of a rope (its ends
+    /// each moving alone: the point's distance from the segment, the larger radius and the
+    /// faster closing can each come from another end) at random sizes, places, motions,
+    /// radii and speeds, each motion up to half again the bound: many pairs come into
+    /// reach, and each is found.
+    #[test]
+    fn the_kept_pairs_hold_for_motions_up_to_their_bound() {
+        let mut seed = 5u32;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32
+        };
+        let (h, substeps) = (1.0 / 240.0, 4);
+        let ctx = StepContext::new(h, substeps, 1, vec2(0.0, 0.0));
+        let (mut found, mut moved_none) = (0, 0);
+        for _ in 0..20_000 {
+            let mut points = Points::new();
+            let mut bodies = Bodies::new();
+            let m = Material::default();
+            let mut radius = || 0.01 + 0.02 * next();
+            let (ra, rb, ri) = (radius(), radius(), radius());
+            let along = 0.01 + 0.07 * next();
+            let angle = next() * std::f32::consts::TAU;
+            let a = points
+                .add(Point::new(vec2(0.0, 0.0)).with_radius(ra))
+                .unwrap();
+            let end = vec2(angle.cos(), angle.sin()) * along;
+            let b = points.add(Point::new(end).with_radius(rb)).unwrap();
+            bodies.add(&points, Outline::Open, [a, b], m).unwrap();
+            let at = vec2(next() - 0.5, next() - 0.5) * 0.3;
+            let i = points.add(Point::new(at).with_radius(ri)).unwrap();
+            bodies.add(&points, Outline::Points, [i], m).unwrap();
+            // Far off, so that three moved points do not send the stage to the grid.
+            for k in 0..21 {
+                let far = vec2(10.0 + k as f32, 10.0);
+                let j = points.add(Point::new(far).with_radius(0.02)).unwrap();
+                bodies.add(&points, Outline::Points, [j], m).unwrap();
+            }
+            let find = |points: &mut Points, bodies: &mut Bodies| {
+                integrate::predict(points, h, h, ctx.gravity, Damping::NONE);
+                let mut view = PointsMut::from_slices(points.slices_mut());
+                let mut alone = bodies.clone();
+                alone.kept.forget();
+                alone.begin_substep(&mut view, &ctx);
+                bodies.begin_substep(&mut view, &ctx);
+                (bodies.candidates.clone(), alone.candidates.clone())
+            };
+            find(&mut points, &mut bodies);
+            find(&mut points, &mut bodies);
+            assert_eq!(bodies.way, Way::Wide);
+            let before = find(&mut points, &mut bodies).1;
+            // Each of the three moves by up to half again the bound, in one of three ways.
+            let bound = 0.3 * bodies.kept.extra;
+            for j in [a, b, i] {
+                let size = 1.5 * bound * next();
+                let dir = vec2(next() - 0.5, next() - 0.5);
+                let dir = dir / (dir.x.abs() + dir.y.abs()).max(1e-6);
+                match (next() * 3.0) as u32 {
+                    0 => {
+                        let p = points.position(j).unwrap() + dir * size;
+                        points.set_position(j, p).unwrap();
+                    }
+                    1 => {
+                        let grown = points.radius(j).unwrap() + size;
+                        points.set_radius(j, grown).unwrap();
+                    }
+                    _ => {
+                        let v = dir * (size / (substeps as f32 * h));
+                        points.set_velocity(j, v).unwrap();
+                    }
+                }
+            }
+            let (kept, alone) = find(&mut points, &mut bodies);
+            assert_eq!(kept, alone, "{ra} {rb} {ri} {end:?} {at:?}");
+            if before.is_empty() && !alone.is_empty() {
+                found += 1;
+                moved_none += usize::from(bodies.way == Way::Kept(0));
+            }
+        }
+        // Pairs came into reach, some with no point moved past the bound.
+        assert!(found > 300 && moved_none > 30, "{found} {moved_none}");
+    }
+
+    /// Why the bound is a third of the extra, not a half: a point off the end of a rope's
+    /// edge, on the diagonal and just beyond the kept query's reach, and three motions of
+    /// 0.44 of the extra each (the point and the near end closing on each other, the far
+    /// end growing, which grows the whole edge's reach) bring it 1.06 of the extra nearer.
+    /// Each point moved more than a third, so each is queried again and the pair found.
+    #[test]
+    fn three_small_motions_bring_a_pair_into_reach_and_it_is_found() {
+        let r = 0.02;
+        let mut points = Points::new();
+        let mut bodies = Bodies::new();
+        let m = Material::default();
+        let diagonal = vec2(1.0, 1.0) / 2f32.sqrt();
+        let extra = KEPT_WIDER * r;
+        let reach = 2.0 * r + DEFAULT_MARGIN + DEFAULT_SKIN;
+        let a = points
+            .add(Point::new(vec2(0.0, 0.0)).with_radius(r))
+            .unwrap();
+        let b = points
+            .add(Point::new(diagonal * 0.1).with_radius(r))
+            .unwrap();
+        bodies.add(&points, Outline::Open, [a, b], m).unwrap();
+        let at = -diagonal * (reach + 1.05 * extra);
+        let i = points.add(Point::new(at).with_radius(r)).unwrap();
+        bodies.add(&points, Outline::Points, [i], m).unwrap();
+        for k in 0..21 {
+            let j = points.add(Point::new(vec2(10.0 + k as f32, 10.0)).with_radius(r));
+            bodies
+                .add(&points, Outline::Points, [j.unwrap()], m)
+                .unwrap();
+        }
+        let (h, substeps) = (1.0 / 240.0, 4);
+        let ctx = StepContext::new(h, substeps, 1, vec2(0.0, 0.0));
+        let find = |points: &mut Points, bodies: &mut Bodies| {
+            integrate::predict(points, h, h, ctx.gravity, Damping::NONE);
+            let mut view = PointsMut::from_slices(points.slices_mut());
+            let mut alone = bodies.clone();
+            alone.kept.forget();
+            alone.begin_substep(&mut view, &ctx);
+            bodies.begin_substep(&mut view, &ctx);
+            (bodies.candidates.clone(), alone.candidates.clone())
+        };
+        for way in [Way::Plain, Way::Wide] {
+            let (kept, alone) = find(&mut points, &mut bodies);
+            assert!(kept.is_empty() && alone.is_empty(), "{kept:?}");
+            assert_eq!(bodies.way, way);
+        }
+        assert!(
+            (bodies.kept.extra - extra).abs() < 1e-6,
+            "{}",
+            bodies.kept.extra
+        );
+        // Each motion 0.44 of the extra as the stage measures it: a displacement counts
+        // once in the position and once a substep in the reach.
+        let step = 0.44 * extra / (5.0 * 2f32.sqrt());
+        points.set_velocity(i, diagonal * (step / h)).unwrap();
+        points.set_velocity(a, -diagonal * (step / h)).unwrap();
+        points.set_radius(b, r + 0.44 * extra).unwrap();
+        let (kept, alone) = find(&mut points, &mut bodies);
+        assert_eq!(alone.len(), 1, "{alone:?}");
+        assert_eq!(kept, alone);
+        assert_eq!(bodies.way, Way::Kept(3));
     }
 }
