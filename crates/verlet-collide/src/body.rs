@@ -2066,6 +2066,34 @@ mod tests {
     use verlet_core::math::vec2;
     use verlet_core::{Damping, Mass, Point, Points, integrate};
 
+    /// One step's first substep of `bodies` (predicted at `ctx`, no gravity), and its
+    /// candidates beside those a copy that keeps no pairs finds.
+    fn kept_and_fresh(
+        points: &mut Points,
+        bodies: &mut Bodies,
+        ctx: &StepContext,
+    ) -> (Vec<Candidate>, Vec<Candidate>) {
+        integrate::predict(points, ctx.dt, ctx.dt, ctx.gravity, Damping::NONE);
+        let mut view = PointsMut::from_slices(points.slices_mut());
+        let mut alone = bodies.clone();
+        alone.kept.forget();
+        alone.begin_substep(&mut view, ctx);
+        bodies.begin_substep(&mut view, ctx);
+        (bodies.candidates.clone(), alone.candidates.clone())
+    }
+
+    /// Two still steps with no candidates: the first has nothing to go by, the second,
+    /// calm, keeps the pairs of a query `extra` (m) wider.
+    fn keep_pairs(points: &mut Points, bodies: &mut Bodies, ctx: &StepContext, extra: f32) {
+        for way in [Way::Plain, Way::Wide] {
+            let (kept, alone) = kept_and_fresh(points, bodies, ctx);
+            assert!(kept.is_empty() && alone.is_empty(), "{kept:?}");
+            assert_eq!(bodies.way, way);
+        }
+        let kept = bodies.kept.extra;
+        assert!((kept - extra).abs() < 1e-6, "{kept}");
+    }
+
     /// The candidates found among the kept pairs, with some points moved too far for them
     /// or none, are those a fresh query finds, in the same order, step after step: rings,
     /// a rope colliding with itself and loose points thrown together, kicked, teleported,
@@ -2242,26 +2270,8 @@ mod tests {
         points
             .set_position(1, vec2(reach + extra + 0.002, 0.0))
             .unwrap();
-        let find = |points: &mut Points, bodies: &mut Bodies| {
-            integrate::predict(points, h, h, ctx.gravity, Damping::NONE);
-            let mut view = PointsMut::from_slices(points.slices_mut());
-            let mut alone = bodies.clone();
-            alone.kept.forget();
-            alone.begin_substep(&mut view, &ctx);
-            bodies.begin_substep(&mut view, &ctx);
-            (bodies.candidates.clone(), alone.candidates.clone())
-        };
-        // The first step has nothing to go by; the second, calm, keeps the pairs.
-        for way in [Way::Plain, Way::Wide] {
-            let (kept, alone) = find(&mut points, &mut bodies);
-            assert!(kept.is_empty() && alone.is_empty(), "{kept:?}");
-            assert_eq!(bodies.way, way);
-        }
-        assert!(
-            (bodies.kept.extra - extra).abs() < 1e-6,
-            "{}",
-            bodies.kept.extra
-        );
+        let find = |points: &mut Points, bodies: &mut Bodies| kept_and_fresh(points, bodies, &ctx);
+        keep_pairs(&mut points, &mut bodies, &ctx, extra);
         let speed = 0.4 * extra / h;
         for what in ["speed", "radius", "move", "NaN"] {
             let (mut points, mut bodies) = (points.clone(), bodies.clone());
@@ -2328,15 +2338,8 @@ mod tests {
                 let j = points.add(Point::new(far).with_radius(0.02)).unwrap();
                 bodies.add(&points, Outline::Points, [j], m).unwrap();
             }
-            let find = |points: &mut Points, bodies: &mut Bodies| {
-                integrate::predict(points, h, h, ctx.gravity, Damping::NONE);
-                let mut view = PointsMut::from_slices(points.slices_mut());
-                let mut alone = bodies.clone();
-                alone.kept.forget();
-                alone.begin_substep(&mut view, &ctx);
-                bodies.begin_substep(&mut view, &ctx);
-                (bodies.candidates.clone(), alone.candidates.clone())
-            };
+            let find =
+                |points: &mut Points, bodies: &mut Bodies| kept_and_fresh(points, bodies, &ctx);
             find(&mut points, &mut bodies);
             find(&mut points, &mut bodies);
             assert_eq!(bodies.way, Way::Wide);
@@ -2405,25 +2408,8 @@ mod tests {
         }
         let (h, substeps) = (1.0 / 240.0, 4);
         let ctx = StepContext::new(h, substeps, 1, vec2(0.0, 0.0));
-        let find = |points: &mut Points, bodies: &mut Bodies| {
-            integrate::predict(points, h, h, ctx.gravity, Damping::NONE);
-            let mut view = PointsMut::from_slices(points.slices_mut());
-            let mut alone = bodies.clone();
-            alone.kept.forget();
-            alone.begin_substep(&mut view, &ctx);
-            bodies.begin_substep(&mut view, &ctx);
-            (bodies.candidates.clone(), alone.candidates.clone())
-        };
-        for way in [Way::Plain, Way::Wide] {
-            let (kept, alone) = find(&mut points, &mut bodies);
-            assert!(kept.is_empty() && alone.is_empty(), "{kept:?}");
-            assert_eq!(bodies.way, way);
-        }
-        assert!(
-            (bodies.kept.extra - extra).abs() < 1e-6,
-            "{}",
-            bodies.kept.extra
-        );
+        let find = |points: &mut Points, bodies: &mut Bodies| kept_and_fresh(points, bodies, &ctx);
+        keep_pairs(&mut points, &mut bodies, &ctx, extra);
         // Each motion 0.44 of the extra as the stage measures it: a displacement counts
         // once in the position and once a substep in the reach.
         let step = 0.44 * extra / (5.0 * 2f32.sqrt());
