@@ -1585,8 +1585,8 @@ struct Kept {
 }
 
 impl Kept {
-    /// Which points have moved more than half of `extra` (m), less round-off, since the
-    /// points were noted for a step as long (`moved`, per point index), and how many;
+    /// Which points have moved more than a third of `extra` (m), less round-off, since
+    /// the points were noted for a step as long (`moved`, per point index), and how many;
     /// `None` when they were not.
     fn moved(
         &self,
