@@ -129,7 +129,7 @@
 //! sleeps whole within its 7th second (docs/PERFORMANCE.md, What is left).
 
 use verlet_core::island::{Couplings, Edit, EditLog, SleepMask, Sleeping};
-use verlet_core::math::{cross, try_normalize};
+use verlet_core::math::{cross, merge_by_key, try_normalize};
 use verlet_core::snapshot::{StateReader, StateWriter};
 use verlet_core::{
     CoreError, Held, Phase, PointSlices, PointStorage, PointsMut, Stage, StepContext, Vec2,
@@ -846,7 +846,7 @@ impl Bodies {
                 again.clear();
                 self.query_moved(p, steps, &mut again);
                 again.sort_unstable_by_key(|c| c.edge);
-                merge_by_edge(&kept, &again, &mut found);
+                merge_by_key(&kept, &again, |c| c.edge, &mut found);
                 (self.sorted, self.again) = (kept, again);
             }
         }
@@ -1731,23 +1731,6 @@ fn sort_by_point(
     debug_assert!(pairs.is_sorted_by_key(|c| (c.point, c.edge)));
 }
 
-/// `a` and `b`, each in order of edge, merged in order of edge into `out`.
-fn merge_by_edge(a: &[Candidate], b: &[Candidate], out: &mut Vec<Candidate>) {
-    out.clear();
-    let (mut x, mut y) = (0, 0);
-    while x < a.len() && y < b.len() {
-        if a[x].edge <= b[y].edge {
-            out.push(a[x]);
-            x += 1;
-        } else {
-            out.push(b[y]);
-            y += 1;
-        }
-    }
-    out.extend_from_slice(&a[x..]);
-    out.extend_from_slice(&b[y..]);
-}
-
 /// The side of the line of open edge `a`-`b` point `i` starts the substep on (+1 or -1);
 /// +1 for the other outlines.
 #[inline]
@@ -2100,13 +2083,7 @@ mod tests {
     /// pinned, unpinned and resized as they go.
     #[test]
     fn the_kept_pairs_give_the_candidates_a_fresh_query_gives() {
-        let mut seed = 11u32;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed as f32 / u32::MAX as f32
-        };
+        let mut next = crate::uniform(11);
         let mut points = Points::new();
         let mut bodies = Bodies::new();
         let m = Material::default();
@@ -2305,13 +2282,7 @@ mod tests {
     /// reach, and each is found.
     #[test]
     fn the_kept_pairs_hold_for_motions_up_to_their_bound() {
-        let mut seed = 5u32;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed as f32 / u32::MAX as f32
-        };
+        let mut next = crate::uniform(5);
         let (h, substeps) = (1.0 / 240.0, 4);
         let ctx = StepContext::new(h, substeps, 1, vec2(0.0, 0.0));
         let (mut found, mut moved_none) = (0, 0);

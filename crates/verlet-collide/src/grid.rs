@@ -273,13 +273,7 @@ mod tests {
     /// cells: the small cells hashed, the large ones laid out densely.
     #[test]
     fn a_query_meets_each_overlapping_point_once() {
-        let mut seed = 7u32;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed as f32 / u32::MAX as f32
-        };
+        let mut next = crate::uniform(7);
         let points: Vec<(Vec2, f32)> = (0..300)
             .map(|k| {
                 let c = vec2(next() * 10.0 - 5.0, next() * 10.0 - 5.0);

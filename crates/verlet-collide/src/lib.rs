@@ -96,3 +96,14 @@ fn check_distance(what: &'static str, value: f32) -> Result<f32, CollideError> {
         Err(CollideError::InvalidDistance { what, value })
     }
 }
+
+/// A repeatable stream of numbers in [0, 1] from `seed` (xorshift), for the tests.
+#[cfg(test)]
+pub(crate) fn uniform(mut seed: u32) -> impl FnMut() -> f32 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32
+    }
+}

@@ -93,6 +93,37 @@ pub fn is_finite(v: Vec2) -> bool {
     v.x.is_finite() && v.y.is_finite()
 }
 
+/// `a` and `b`, each sorted by `key`, merged into `out` (cleared first) in order of `key`
+/// in one pass; where an entry of each has the same key, `a`'s comes first. How the stages
+/// fold a short sorted run into a longer one without sorting the whole again.
+///
+/// ```
+/// let mut out = Vec::new();
+/// verlet_core::math::merge_by_key(&[(1, 'a'), (3, 'a')], &[(1, 'b'), (2, 'b')], |p| p.0, &mut out);
+/// assert_eq!(out, [(1, 'a'), (1, 'b'), (2, 'b'), (3, 'a')]);
+/// ```
+pub fn merge_by_key<T: Copy, K: PartialOrd>(
+    a: &[T],
+    b: &[T],
+    key: impl Fn(&T) -> K,
+    out: &mut Vec<T>,
+) {
+    out.clear();
+    out.reserve(a.len() + b.len());
+    let (mut x, mut y) = (0, 0);
+    while x < a.len() && y < b.len() {
+        if key(&b[y]) < key(&a[x]) {
+            out.push(b[y]);
+            y += 1;
+        } else {
+            out.push(a[x]);
+            x += 1;
+        }
+    }
+    out.extend_from_slice(&a[x..]);
+    out.extend_from_slice(&b[y..]);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

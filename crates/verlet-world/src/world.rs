@@ -1597,20 +1597,8 @@ fn merge_held(held: &mut Vec<Held>, from: usize, scratch: &mut Vec<Held>) {
     if from == 0 || from == held.len() || held_key(&held[from - 1]) <= held_key(&held[from]) {
         return;
     }
-    scratch.clear();
     let (before, run) = held.split_at(from);
-    let (mut x, mut y) = (0, 0);
-    while x < before.len() && y < run.len() {
-        if held_key(&run[y]) < held_key(&before[x]) {
-            scratch.push(run[y]);
-            y += 1;
-        } else {
-            scratch.push(before[x]);
-            x += 1;
-        }
-    }
-    scratch.extend_from_slice(&before[x..]);
-    scratch.extend_from_slice(&run[y..]);
+    verlet_core::math::merge_by_key(before, run, held_key, scratch);
     std::mem::swap(held, scratch);
 }
 
